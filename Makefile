@@ -1,0 +1,57 @@
+# Thin wrapper around CMake. `make test` and `make demo` work as the first command on a fresh Debian 12 machine.
+BUILD      ?= build
+ASAN_BUILD ?= build-asan
+FUZZ_BUILD ?= build-fuzz
+JOBS       ?= $(shell nproc)
+CMAKE_ARGS ?=
+PYTHON_ENV := .venv
+DEPS_STAMP := $(BUILD)/.deps-stamp
+
+.PHONY: all deps build test test-asan bench demo fuzz fuzz-run clean help
+
+all: build
+
+help:
+	@echo "make deps       install system packages and the test Python env (idempotent)"
+	@echo "make            build Release into $(BUILD)/ (Ninja)"
+	@echo "make test       run the whole test suite (CTest)"
+	@echo "make test-asan  run the suite under ASan+UBSan ($(ASAN_BUILD)/)"
+	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
+	@echo "make demo       posed body -> Gaussians -> out/demo/"
+	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
+
+$(DEPS_STAMP): scripts/install-deps.sh scripts/setup-python.sh
+	bash scripts/install-deps.sh
+	bash scripts/setup-python.sh $(PYTHON_ENV)
+	@mkdir -p $(BUILD) && touch $@
+
+deps: $(DEPS_STAMP)
+
+$(BUILD)/build.ninja: CMakeLists.txt $(DEPS_STAMP)
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
+
+build: $(BUILD)/build.ninja
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+test-asan: $(DEPS_STAMP)
+	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Asan -DGH_BUILD_BENCH=OFF $(CMAKE_ARGS)
+	cmake --build $(ASAN_BUILD) -j $(JOBS)
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS)
+
+bench: build
+	bash bench/run.sh $(BUILD)
+
+demo: build
+	bash scripts/demo.sh $(BUILD) out/demo
+
+fuzz: $(DEPS_STAMP)
+	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DGH_BUILD_FUZZ=ON \
+	  -DGH_BUILD_TESTS=OFF -DGH_BUILD_BENCH=OFF $(CMAKE_ARGS)
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target npz_fuzz ply_fuzz
+	bash tests/fuzz/run.sh $(FUZZ_BUILD) $${FUZZ_RUNS:-20000}
+
+clean:
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

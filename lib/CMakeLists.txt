@@ -1,0 +1,4 @@
+# One library, one static target per module. Modules see each other as "module/header.h".
+add_subdirectory(io)
+add_subdirectory(cli)
+add_subdirectory(body)

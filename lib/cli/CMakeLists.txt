@@ -1,0 +1,1 @@
+# lib/cli — filled in by the harness work

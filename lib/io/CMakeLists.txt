@@ -1,0 +1,9 @@
+add_library(gh_io STATIC
+  error.cpp
+  file.cpp
+  npz.cpp
+  ply.cpp
+  gaussian_ply.cpp
+)
+target_include_directories(gh_io PUBLIC ${PROJECT_SOURCE_DIR}/lib)
+target_link_libraries(gh_io PUBLIC Eigen3::Eigen PRIVATE ZLIB::ZLIB)

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Runs each fuzz harness for a bounded number of executions, seeded from the committed fixtures.
+set -euo pipefail
+BUILD=${1:-build-fuzz}
+RUNS=${2:-20000}
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
+for h in npz ply; do
+  corpus=$(mktemp -d)
+  find "$ROOT/tests/data/$h" -type f -name "*.$h" -exec cp {} "$corpus/" \; 2>/dev/null || true
+  echo "fuzz: ${h}_fuzz, $RUNS runs"
+  "$BUILD/tests/fuzz/${h}_fuzz" -runs="$RUNS" -max_len=65536 -rss_limit_mb=2048 -timeout=10 "$corpus" 2>&1 | tail -n 3
+  rm -rf "$corpus"
+done
+echo "fuzz: done"
