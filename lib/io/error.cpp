@@ -6,7 +6,7 @@ namespace {
 std::string Compose(const std::string& file, const std::string& field, const std::string& message) {
     std::string s;
     if (!file.empty()) s += file + ": ";
-    if (!field.empty()) s += field + ": ";
+    if (!field.empty()) s += field + " ";
     return s + message;
 }
 

@@ -13,7 +13,8 @@ class Error : public std::runtime_error {
 };
 
 // Bad input in a named file (or "-" for a stream) and, where known, a field (an NPZ key, a PLY property,
-// a JSON path). what() is the one-line message "FILE: FIELD: MESSAGE" (parts left out when empty).
+// a JSON path). what() is the one-line message "FILE: FIELD MESSAGE", e.g.
+// "pose.npz: key 'poses' has shape (3,69), expected (N,72)" (parts left out when empty).
 class InputError : public Error {
   public:
     InputError(std::string file, std::string field, const std::string& message);

@@ -1,1 +1,3 @@
-#
+gh_add_gtest(body_model_test SOURCES body_model_test.cpp LIBS gh_body)
+gh_add_gtest(body_gaussians_test SOURCES body_gaussians_test.cpp LIBS gh_body)
+gh_add_gtest(body_default_model_test SOURCES default_model_test.cpp LIBS gh_body CGAL::CGAL)

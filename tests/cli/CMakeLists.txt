@@ -1,1 +1,12 @@
-#
+# CLI tests of the real binaries, one CTest entry per case.
+set(SMPL2GS_CASES
+  Good.test_help_and_version Good.test_rest_pose_vertex_mode_is_inria_layout
+  Good.test_surface_mode_with_pose_index_and_mesh Good.test_pipes_stdin_to_stdout Good.test_seed_reproducible
+  Bad.test_usage_errors_exit_2 Bad.test_truncated_npz Bad.test_wrong_shape Bad.test_nan_pose
+  Bad.test_index_out_of_range Bad.test_missing_body_model Bad.test_body_model_with_wrong_key
+  Bad.test_unwritable_output Bad.test_missing_pose_file)
+foreach(case ${SMPL2GS_CASES})
+  add_test(NAME cli_smpl2gs_${case}
+           COMMAND ${GH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/smpl2gs_cli_test.py $<TARGET_FILE:smpl2gs> ${case})
+  set_tests_properties(cli_smpl2gs_${case} PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}" TIMEOUT 300)
+endforeach()

@@ -1,0 +1,51 @@
+"""Folds Google Benchmark JSON files into BUILD/bench/results.json (one record per case) and prints a summary."""
+import json
+import os
+import platform
+import statistics
+import sys
+
+# Benchmark function → record name (DESIGN.md): BM_Smpl2gs/100000 → smpl2gs_surface with gaussians 100000.
+NAMES = {"BM_Smpl2gs/0": ("smpl2gs_vertex", {}), "BM_Smpl2gs/100000": ("smpl2gs_surface", {}),
+         "BM_PoseBody": ("body_lbs", {}), "BM_WriteGaussianPly": ("gaussian_ply_serialize", {})}
+
+
+def cpu_name():
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def main(out, inputs):
+    records = []
+    for path in inputs:
+        path = path + ".json" if not path.endswith(".json") else path
+        data = json.load(open(path))
+        runs = {}
+        for b in data["benchmarks"]:
+            if b.get("run_type") != "iteration":
+                continue
+            base = b["run_name"].split("/real_time")[0]
+            scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[b["time_unit"]]
+            runs.setdefault(base, []).append((b["real_time"] * scale, b))
+        for base, items in runs.items():
+            name, extra = NAMES.get(base, (base, {}))
+            ms = [t for t, _ in items]
+            rec = {"name": name, "ms_median": statistics.median(ms), "ms_min": min(ms), "runs": len(ms)}
+            counters = {k: v for k, v in items[0][1].items() if k in ("gaussians", "vertices", "width", "height")}
+            rec.update({k: int(v) for k, v in counters.items()})
+            rec.update(extra)
+            records.append(rec)
+            print(f"{name:28s} median {rec['ms_median']:9.3f} ms   min {rec['ms_min']:9.3f} ms   "
+                  + " ".join(f"{k}={v}" for k, v in counters.items()))
+    result = {"machine": {"cpu": cpu_name(), "cores": os.cpu_count()}, "records": records}
+    json.dump(result, open(out, "w"), indent=2)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2:])

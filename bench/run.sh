@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Runs every benchmark binary, prints the tables, and writes BUILD/bench/results.json in the project's record
+# format (DESIGN.md "Benchmark records"): {"machine": {...}, "records": [{"name", "ms_median", "ms_min", "runs", ...}]}.
+set -euo pipefail
+BUILD=${1:-build}
+OUT="$BUILD/bench"
+mkdir -p "$OUT"
+export GH_DATA_DIR=${GH_DATA_DIR:-$(cd "$(dirname "$0")/.." && pwd)/data}
+benches=(smpl2gs_bench)
+for b in "${benches[@]}"; do
+  "$BUILD/bench/$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=false \
+    --benchmark_out="$OUT/$b.json" --benchmark_out_format=json
+done
+python3 "$(dirname "$0")/collect.py" "$OUT/results.json" "${benches[@]/#/$OUT/}"

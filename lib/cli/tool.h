@@ -1,0 +1,71 @@
+// The harness every executable shares (STYLE.md "One harness for every tool"): --help (stdout, exit 0),
+// --version, -q/-v, --threads, --seed for stochastic tools, one top-level catch and the exit codes
+// 0 success, 1 bad input or runtime failure, 2 usage error. Logging goes to stderr, tool name first.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace gh::cli {
+
+enum class Verbosity { kQuiet = 0, kNormal = 1, kVerbose = 2 };
+
+struct CommonOptions {
+    Verbosity verbosity = Verbosity::kNormal;
+    int threads = 0;     // 0 = every core
+    uint64_t seed = 0;   // only registered for stochastic tools
+};
+
+class Tool {
+  public:
+    // `stochastic` adds --seed. The description is the first paragraph of --help.
+    Tool(std::string name, std::string description, bool stochastic);
+    ~Tool();
+
+    CLI::App& app() { return *app_; }
+    const CommonOptions& common() const { return common_; }
+    const std::string& name() const { return name_; }
+
+    // Parses argv, then runs `body` under the thread limit, mapping exceptions to exit codes and printing the
+    // one-line error. Returns the process exit code.
+    int Run(int argc, char** argv, const std::function<void()>& body);
+
+  private:
+    std::string name_;
+    std::unique_ptr<CLI::App> app_;
+    CommonOptions common_;
+    bool quiet_ = false;
+    int verbose_ = 0;
+};
+
+// Process-wide log settings, set by Tool::Run (tests may set them directly).
+void SetLogContext(const std::string& tool_name, Verbosity verbosity);
+Verbosity GetVerbosity();
+
+// "tool: message" on stderr. Info is silenced by -q; Verbose needs -v; Warn always prints.
+void Info(const std::string& message);
+void Verbose(const std::string& message);
+void Warn(const std::string& message);
+
+// Progress of long work on stderr: a bar with rate and ETA on a terminal, otherwise a line every few seconds.
+// Silent under -q. Thread-safe Advance().
+class Progress {
+  public:
+    Progress(std::string label, int64_t total, std::string unit = "it");
+    ~Progress();
+    void Advance(int64_t n = 1);
+    void Finish();
+
+  private:
+    struct State;
+    std::unique_ptr<State> state_;
+};
+
+// The version string printed by --version: "<tool> <project version>".
+std::string VersionString(const std::string& tool_name);
+
+}  // namespace gh::cli
