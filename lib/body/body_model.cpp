@@ -127,7 +127,8 @@ std::string ResolveBodyModelPath(const std::string& explicit_path) {
 }
 
 BodyModel LoadBodyModel(const std::string& path) {
-    io::Npz npz = io::ReadNpz(path);
+    // Official SMPL-X archives also hold pickled dicts (part2num, …) that the body model doesn't need.
+    io::Npz npz = io::ReadNpz(path, io::NpzUnsupported::kSkip);
     BodyModel m;
     m.source = path;
 

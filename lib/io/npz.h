@@ -23,6 +23,10 @@ std::string DTypeName(DType dtype);
 // "(3,69)" / "()" — numpy's spelling of a shape, for messages.
 std::string ShapeString(const std::vector<int64_t>& shape);
 
+// IEEE half ↔ float conversion (round to nearest even; subnormals, infinities and NaN kept), for kF2 data.
+float HalfToFloat(uint16_t half);
+uint16_t FloatToHalf(float value);
+
 // One n-dimensional array. `data` holds size() elements of `itemsize()` bytes, native little-endian, C order.
 // Float16 is stored as raw IEEE half bits (uint16). Unicode arrays hold `str_len` UCS-4 code points per element.
 struct Array {
@@ -55,7 +59,7 @@ class Npz {
     explicit Npz(std::string source) : source_(std::move(source)) {}
 
     bool Has(const std::string& key) const;
-    // Throws InputError(source, "key 'K'", "missing") when absent.
+    // Throws InputError(source, "key 'K'", "is missing …") when absent, or the reason it was skipped on read.
     const Array& Get(const std::string& key) const;
     void Set(const std::string& key, Array array);  // replaces, keeping the original position
     void Erase(const std::string& key);
@@ -72,11 +76,21 @@ class Npz {
     // Throws InputError "key 'K' has shape (3,69), expected WHAT" unless shape matches `expected`, where -1 is any.
     void RequireShape(const std::string& key, const std::vector<int64_t>& expected, const std::string& what) const;
 
+    // Members left out on read (NpzUnsupported::kSkip) and why; Get on one of them throws that reason.
+    const std::map<std::string, std::string>& skipped() const { return skipped_; }
+    void MarkSkipped(const std::string& key, const std::string& reason) { skipped_[key] = reason; }
+
   private:
     std::string source_;
     std::vector<std::string> keys_;
     std::map<std::string, Array> arrays_;
+    std::map<std::string, std::string> skipped_;
 };
+
+// What a reader does with a well-formed member of a dtype we don't hold (object, structured, datetime, …):
+// reject the archive, or skip the member and fail only if someone asks for it. Official SMPL-X files carry
+// pickled dicts beside the arrays a body model needs, hence kSkip. Damaged data is always an error.
+enum class NpzUnsupported { kReject, kSkip };
 
 // Parses one .npy file's bytes. `source`/`key` name it in errors.
 Array ParseNpy(std::string_view bytes, const std::string& source, const std::string& key);
@@ -84,9 +98,10 @@ Array ParseNpy(std::string_view bytes, const std::string& source, const std::str
 std::string SerializeNpy(const Array& array);
 
 // Reads an .npz from a path ("-" = stdin). Throws InputError naming the path and, where it applies, the key.
-Npz ReadNpz(const std::string& path);
+Npz ReadNpz(const std::string& path, NpzUnsupported unsupported = NpzUnsupported::kReject);
 // Parses .npz bytes already in memory; `source` names them in errors. Used by ReadNpz and the fuzzer.
-Npz ParseNpz(std::string_view bytes, const std::string& source);
+Npz ParseNpz(std::string_view bytes, const std::string& source,
+             NpzUnsupported unsupported = NpzUnsupported::kReject);
 // Serialises to .npz bytes (deflated members when `compress`, else stored; ZIP64 when needed).
 std::string SerializeNpz(const Npz& npz, bool compress = true);
 // Writes atomically (temporary file + rename; "-" = stdout).
