@@ -142,6 +142,61 @@ TEST(LoadBodyModel, RejectsMalformedArchives) {
     fs::remove(path);
 }
 
+// An SMPL-X-like archive: 55 joints (22 body, jaw, two eyes, 2×15 finger joints), one vertex on each joint.
+io::Npz SmplxLikeNpz() {
+    const int J = 55, V = J;
+    std::vector<int64_t> parents(J);
+    for (int k = 0; k < 22; ++k) parents[k] = kSmplParents[k];
+    parents[22] = parents[23] = parents[24] = 15;  // jaw, eyes
+    for (int h = 0; h < 2; ++h)
+        for (int f = 0; f < 15; ++f) parents[25 + 15 * h + f] = f % 3 == 0 ? 20 + h : 25 + 15 * h + f - 1;
+    BodyModel syn = MakeSyntheticModel();
+    std::vector<double> vt(3 * V), w(V * J, 0.0), jr(J * V, 0.0);
+    for (int k = 0; k < J; ++k) {
+        const int src = k < 22 ? k : (k < 25 ? 15 : (k < 40 ? 22 : 23));
+        for (int c = 0; c < 3; ++c) vt[3 * k + c] = syn.v_template(src, c) + (k >= 22 ? 0.01 * (k - 21) : 0.0);
+        w[k * J + k] = 1;
+        jr[k * V + k] = 1;
+    }
+    io::Npz npz;
+    npz.Set("v_template", io::Array::From<double>({V, 3}, vt));
+    npz.Set("f", io::Array::From<int32_t>({1, 3}, {0, 1, 2}));
+    npz.Set("shapedirs", io::Array::From<double>({V, 3, 1}, std::vector<double>(3 * V, 0.0)));
+    npz.Set("J_regressor", io::Array::From<double>({J, V}, jr));
+    npz.Set("weights", io::Array::From<double>({V, J}, w));
+    std::vector<int64_t> kt(2 * J);
+    for (int k = 0; k < J; ++k) kt[k] = parents[k], kt[J + k] = k;
+    npz.Set("kintree_table", io::Array::From<int64_t>({2, J}, kt));
+    return npz;
+}
+
+TEST(LoadBodyModel, SmplxLayoutDrivesTheBodyJointsOnly) {
+    std::string path = (fs::temp_directory_path() / "gh_smplx_like.npz").string();
+    io::WriteNpz(path, SmplxLikeNpz());
+    BodyModel m = LoadBodyModel(path);
+    fs::remove(path);
+    EXPECT_EQ(m.kind, ModelKind::kSmplX);
+    EXPECT_EQ(m.num_joints(), 55);
+    EXPECT_EQ(m.smpl_joint[22], 28);  // left middle finger root stands for SMPL's left_hand
+    EXPECT_EQ(m.smpl_joint[23], 43);
+    EXPECT_EQ(m.part_labels[22], kHead);     // jaw
+    EXPECT_EQ(m.part_labels[30], kLeftArm);  // a left finger
+    EXPECT_EQ(m.sub_labels[30], kLeftHand);
+    EXPECT_EQ(m.sub_labels[45], kRightHand);
+    BodyPose pose;
+    pose.axis_angle[3 * 16 + 2] = -1.0;  // left shoulder: the fingers follow
+    pose.axis_angle[3 * 22 + 0] = 2.0;   // SMPL's left_hand: no SMPL-X joint takes it
+    PosedBody p = PoseBody(m, pose);
+    Eigen::Vector3d shoulder(m.v_template.row(16));
+    Eigen::Matrix3d r = AxisAngleToMatrix(Eigen::Vector3d(0, 0, -1.0));
+    for (int k : {18, 20, 25, 28, 39}) {
+        Eigen::Vector3d expected = shoulder + r * (Eigen::Vector3d(m.v_template.row(k)) - shoulder);
+        EXPECT_LT((Row(p.vertices, k) - expected).norm(), 1e-12) << k;
+    }
+    EXPECT_LT((Row(p.vertices, 41) - Eigen::Vector3d(m.v_template.row(41))).norm(), 1e-15);  // right hand at rest
+    EXPECT_LT((p.smpl_joints().row(22) - p.joints.row(28)).norm(), 1e-15);
+}
+
 TEST(PosesFromNpz, AcceptsSmplAndSmplHLayouts) {
     io::Npz npz("pose.npz");
     std::vector<float> poses(2 * 156, 0.f);
