@@ -8,6 +8,12 @@ import sys
 # Benchmark function → record name (DESIGN.md): BM_Smpl2gs/100000 → smpl2gs_surface with gaussians 100000.
 NAMES = {"BM_Smpl2gs/0": ("smpl2gs_vertex", {}), "BM_Smpl2gs/100000": ("smpl2gs_surface", {}),
          "BM_PoseBody": ("body_lbs", {}), "BM_WriteGaussianPly": ("gaussian_ply_serialize", {})}
+# BM_SplatForward/<gaussians>/<size>/<view: 0 front, 1 side> → splat_forward (gaussians/width/height counters).
+for _fn, _rec in (("BM_SplatForward", "splat_forward"), ("BM_SplatForwardBackward", "splat_forward_backward")):
+    for _n in (6890, 100000):
+        for _size in (512, 1024):
+            for _view, _view_name in ((0, "front"), (1, "side")):
+                NAMES[f"{_fn}/{_n}/{_size}/{_view}"] = (_rec, {"view": _view_name})
 
 
 def cpu_name():

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# make demo: a posed body → 3D Gaussians. Writes out/demo/{pose.npz, human.ply, human_surface.ply, body.ply}.
-# (The render to PNG joins once gsrender exists.)
+# make demo: a posed body → 3D Gaussians → renders. Writes out/demo/{pose.npz, human.ply, human_surface.ply,
+# body.ply} and out/demo/views/ (8 orbit views as PNG/EXR, cameras.json) with a turntable video.
 set -euo pipefail
 BUILD=${1:-build}
 OUT=${2:-out/demo}
@@ -28,5 +28,7 @@ PY
 "$BUILD/tools/smpl2gs/smpl2gs" "$OUT/pose.npz" --index 1 -o "$OUT/human.ply" --mesh-out "$OUT/body.ply"
 "$BUILD/tools/smpl2gs/smpl2gs" "$OUT/pose.npz" --index 1 --mode surface --count 100000 --color parts \
   -o "$OUT/human_surface.ply"
+"$BUILD/tools/gsrender/gsrender" "$OUT/human_surface.ply" -o "$OUT/views" --orbit 8 --elevation 15 --radius 3.2 \
+  --size 512 --bg 1,1,1 --video "$OUT/turntable.mp4"
 echo "demo: wrote $OUT/human.ply (one Gaussian per vertex), $OUT/human_surface.ply (100K surface Gaussians," \
-     "part colours) and $OUT/body.ply (posed mesh)"
+     "part colours), $OUT/body.ply (posed mesh), $OUT/views/ (renders) and $OUT/turntable.mp4"

@@ -17,4 +17,5 @@ endfunction()
 
 add_subdirectory(io)
 add_subdirectory(body)
+add_subdirectory(splat)
 add_subdirectory(cli)

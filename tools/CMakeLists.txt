@@ -1,1 +1,2 @@
 add_subdirectory(smpl2gs)
+add_subdirectory(gsrender)

@@ -4,6 +4,8 @@ add_library(gh_io STATIC
   npz.cpp
   ply.cpp
   gaussian_ply.cpp
+  image.cpp
 )
 target_include_directories(gh_io PUBLIC ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(gh_io PUBLIC Eigen3::Eigen PRIVATE ZLIB::ZLIB)
+target_link_libraries(gh_io PUBLIC Eigen3::Eigen PRIVATE ZLIB::ZLIB
+  opencv_core opencv_imgcodecs opencv_videoio OpenEXR::OpenEXR)

@@ -83,8 +83,12 @@ TEST(DefaultModel, PartLabelsAreCompleteAndMirrorSymmetric) {
     EXPECT_TRUE(close(count[kLeftLeg], count[kRightLeg])) << count[kLeftLeg] << " vs " << count[kRightLeg];
     // Left parts lie on +X, right parts on −X.
     for (int v = 0; v < m.num_vertices(); ++v) {
-        if (m.part_labels[v] == kLeftArm || m.part_labels[v] == kLeftLeg) ASSERT_GT(m.v_template(v, 0), -0.02) << v;
-        if (m.part_labels[v] == kRightArm || m.part_labels[v] == kRightLeg) ASSERT_LT(m.v_template(v, 0), 0.02) << v;
+        if (m.part_labels[v] == kLeftArm || m.part_labels[v] == kLeftLeg) {
+            ASSERT_GT(m.v_template(v, 0), -0.02) << v;
+        }
+        if (m.part_labels[v] == kRightArm || m.part_labels[v] == kRightLeg) {
+            ASSERT_LT(m.v_template(v, 0), 0.02) << v;
+        }
     }
     // Mirrored vertices (x → −x) carry the mirrored label for nearly every vertex.
     using K = CGAL::Simple_cartesian<double>;

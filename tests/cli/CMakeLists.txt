@@ -10,3 +10,16 @@ foreach(case ${SMPL2GS_CASES})
            COMMAND ${GH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/smpl2gs_cli_test.py $<TARGET_FILE:smpl2gs> ${case})
   set_tests_properties(cli_smpl2gs_${case} PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}" TIMEOUT 300)
 endforeach()
+
+set(GSRENDER_CASES
+  Good.test_help_and_version Good.test_orbit_outputs Good.test_rerender_from_cameras_json_is_identical
+  Good.test_white_background_is_white Good.test_left_arm_on_image_right_in_front_view Good.test_video_and_toggles
+  Good.test_stdin_existing_folder_and_camera_names
+  Bad.test_usage_errors_exit_2 Bad.test_missing_ply Bad.test_truncated_ply Bad.test_nan_ply
+  Bad.test_bad_cameras_json Bad.test_unwritable_output)
+foreach(case ${GSRENDER_CASES})
+  add_test(NAME cli_gsrender_${case}
+           COMMAND ${GH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/gsrender_cli_test.py
+                   $<TARGET_FILE:gsrender> $<TARGET_FILE:smpl2gs> ${case})
+  set_tests_properties(cli_gsrender_${case} PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}" TIMEOUT 300)
+endforeach()

@@ -1,0 +1,228 @@
+#include "io/image.h"
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfStdIO.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "io/error.h"
+#include "io/file.h"
+
+namespace gh::io {
+namespace {
+
+void CheckSize(const std::string& path, int width, int height) {
+    if (width < 1 || height < 1 || width > 65536 || height > 65536) {
+        throw Error(path + ": cannot write a " + std::to_string(width) + "×" + std::to_string(height) +
+                    " image");
+    }
+}
+
+}  // namespace
+
+unsigned char EncodeByte(float value, Transfer transfer) {
+    if (!(value > 0)) return 0;  // also NaN
+    if (value >= 1) return 255;
+    double v = value;
+    if (transfer == Transfer::kSrgb) v = v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
+    return static_cast<unsigned char>(std::lround(std::min(1.0, std::max(0.0, v)) * 255.0));
+}
+
+void WritePng8(const std::string& path, int width, int height, int channels, const float* data,
+               Transfer transfer) {
+    CheckSize(path, width, height);
+    if (channels != 1 && channels != 3 && channels != 4) {
+        throw Error(path + ": PNG needs 1, 3 or 4 channels, got " + std::to_string(channels));
+    }
+    cv::Mat img(height, width, CV_8UC(channels));
+    for (int y = 0; y < height; ++y) {
+        unsigned char* row = img.ptr<unsigned char>(y);
+        const float* src = data + static_cast<size_t>(y) * width * channels;
+        for (int x = 0; x < width; ++x) {
+            const float* p = src + static_cast<size_t>(x) * channels;
+            unsigned char* q = row + static_cast<size_t>(x) * channels;
+            if (channels == 1) {
+                q[0] = EncodeByte(p[0], transfer);
+            } else {  // OpenCV stores BGR(A)
+                q[0] = EncodeByte(p[2], transfer);
+                q[1] = EncodeByte(p[1], transfer);
+                q[2] = EncodeByte(p[0], transfer);
+                if (channels == 4) q[3] = EncodeByte(p[3], Transfer::kLinear);
+            }
+        }
+    }
+    std::vector<unsigned char> bytes;
+    bool ok = false;
+    try {
+        ok = cv::imencode(".png", img, bytes);
+    } catch (const cv::Exception& e) {
+        throw Error(path + ": PNG encoding failed: " + e.what());
+    }
+    if (!ok) throw Error(path + ": PNG encoding failed");
+    WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
+void WriteExr(const std::string& path, int width, int height, const std::vector<ExrChannel>& channels) {
+    CheckSize(path, width, height);
+    if (channels.empty()) throw Error(path + ": an EXR needs at least one channel");
+    std::string bytes;
+    try {
+        Imf::Header header(width, height);
+        header.compression() = Imf::ZIP_COMPRESSION;
+        Imf::FrameBuffer fb;
+        for (const ExrChannel& c : channels) {
+            if (c.name.empty() || !c.data || c.stride < 1)
+                throw Error(path + ": bad EXR channel '" + c.name + "'");
+            header.channels().insert(c.name, Imf::Channel(Imf::FLOAT));
+            // The slice's base pointer is only dereferenced inside the data window.
+            fb.insert(c.name, Imf::Slice(Imf::FLOAT, const_cast<char*>(reinterpret_cast<const char*>(c.data)),
+                                         sizeof(float) * c.stride, sizeof(float) * c.stride * size_t(width)));
+        }
+        Imf::StdOSStream stream;
+        {
+            Imf::OutputFile file(stream, header);
+            file.setFrameBuffer(fb);
+            file.writePixels(height);
+        }
+        bytes = stream.str();
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw Error(path + ": EXR encoding failed: " + e.what());
+    }
+    WriteFileAtomic(path, bytes);
+}
+
+const std::vector<float>* ExrImage::Find(const std::string& name) const {
+    for (size_t i = 0; i < names.size(); ++i) {
+        if (names[i] == name) return &channels[i];
+    }
+    return nullptr;
+}
+
+ExrImage ReadExr(const std::string& path) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path, "", "cannot open: no such file");
+    ExrImage img;
+    try {
+        Imf::InputFile file(path.c_str());
+        const Imath::Box2i dw = file.header().dataWindow();
+        img.width = dw.max.x - dw.min.x + 1;
+        img.height = dw.max.y - dw.min.y + 1;
+        const size_t n = static_cast<size_t>(img.width) * img.height;
+        for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it) {
+            img.names.push_back(it.name());
+        }
+        img.channels.assign(img.names.size(), std::vector<float>(n));
+        Imf::FrameBuffer fb;
+        for (size_t i = 0; i < img.names.size(); ++i) {
+            // Base pointer shifted so that (dw.min.x, dw.min.y) lands on element 0.
+            char* base = reinterpret_cast<char*>(img.channels[i].data()) -
+                         (static_cast<ptrdiff_t>(dw.min.x) + static_cast<ptrdiff_t>(dw.min.y) * img.width) *
+                             static_cast<ptrdiff_t>(sizeof(float));
+            fb.insert(img.names[i],
+                      Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * size_t(img.width)));
+        }
+        file.setFrameBuffer(fb);
+        file.readPixels(dw.min.y, dw.max.y);
+    } catch (const std::exception& e) {
+        throw InputError(path, "", std::string("cannot read EXR: ") + e.what());
+    }
+    return img;
+}
+
+struct Mp4Writer::Impl {
+    std::string path, tmp;
+    int width = 0, height = 0;
+    cv::VideoWriter writer;
+    cv::Mat frame;
+    bool committed = false;
+};
+
+Mp4Writer::Mp4Writer(std::string path, int width, int height, double fps) : impl_(std::make_unique<Impl>()) {
+    Impl& m = *impl_;
+    m.path = std::move(path);
+    m.width = width;
+    m.height = height;
+    CheckSize(m.path, width, height);
+    if (!(fps > 0) || !std::isfinite(fps)) throw Error(m.path + ": frame rate must be positive");
+    // The backend picks the container from the extension, so the temporary name ends in .mp4 too.
+    std::filesystem::path target(m.path);
+    std::string dir = target.parent_path().empty() ? "." : target.parent_path().string();
+    std::string tmp = dir + "/." + target.filename().string() + ".tmpXXXXXX.mp4";
+    int fd = ::mkstemps(tmp.data(), 4);
+    if (fd < 0) throw Error(m.path + ": cannot write: " + std::strerror(errno));
+    ::fchmod(fd, 0644);
+    ::close(fd);
+    m.tmp = tmp;
+    bool opened = false;
+    try {
+        opened = m.writer.open(m.tmp, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+                               cv::Size(width, height), true);
+    } catch (const cv::Exception&) {
+        opened = false;
+    }
+    if (!opened) {
+        std::remove(m.tmp.c_str());
+        throw Error(m.path + ": cannot open an MP4 encoder (OpenCV's FFmpeg backend with 'mp4v')");
+    }
+    m.frame.create(height, width, CV_8UC3);
+}
+
+Mp4Writer::~Mp4Writer() {
+    if (!impl_->committed) {
+        impl_->writer.release();
+        std::remove(impl_->tmp.c_str());
+    }
+}
+
+void Mp4Writer::Add(const float* rgb, Transfer transfer) {
+    Impl& m = *impl_;
+    if (m.committed) throw Error(m.path + ": frame added after commit");
+    for (int y = 0; y < m.height; ++y) {
+        unsigned char* row = m.frame.ptr<unsigned char>(y);
+        const float* src = rgb + static_cast<size_t>(y) * m.width * 3;
+        for (int x = 0; x < m.width; ++x) {
+            row[3 * x + 0] = EncodeByte(src[3 * x + 2], transfer);
+            row[3 * x + 1] = EncodeByte(src[3 * x + 1], transfer);
+            row[3 * x + 2] = EncodeByte(src[3 * x + 0], transfer);
+        }
+    }
+    m.writer.write(m.frame);
+}
+
+void Mp4Writer::Commit() {
+    Impl& m = *impl_;
+    if (m.committed) return;
+    m.writer.release();
+    std::error_code ec;
+    auto size = std::filesystem::file_size(m.tmp, ec);
+    if (ec || size == 0) {
+        std::remove(m.tmp.c_str());
+        m.committed = true;
+        throw Error(m.path + ": the MP4 encoder wrote nothing");
+    }
+    if (std::rename(m.tmp.c_str(), m.path.c_str()) != 0) {
+        int err = errno;
+        std::remove(m.tmp.c_str());
+        m.committed = true;
+        throw Error(m.path + ": cannot write: " + std::strerror(err));
+    }
+    m.committed = true;
+}
+
+}  // namespace gh::io

@@ -1,0 +1,90 @@
+// CPU Gaussian-splat rasteriser, forward and backward (3DGS, Kerbl et al. 2023; constants as INRIA / gsplat,
+// DESIGN.md §4). Multithreaded over 16×16 tiles, per-tile work clipped to each Gaussian's box, deterministic for
+// a fixed thread count.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "io/gaussian_ply.h"
+#include "splat/camera.h"
+
+namespace gh::splat {
+
+// Non-owning view of Gaussian parameters in their stored parameterisation (the layout of io::GaussianCloud):
+// means N×3, log_scales N×3, quats N×4 (w,x,y,z, need not be normalised), opacity logits N, SH N×K×3
+// (coefficient-major, RGB interleaved), K = (sh_degree + 1)².
+struct GaussianView {
+    int64_t count = 0;
+    int sh_degree = 0;
+    const float* means = nullptr;
+    const float* log_scales = nullptr;
+    const float* quats = nullptr;
+    const float* opacities = nullptr;
+    const float* sh = nullptr;
+};
+GaussianView ViewOf(const io::GaussianCloud& cloud);
+
+struct RenderOptions {
+    Eigen::Vector3f background = Eigen::Vector3f::Zero();
+    float near_plane = 0.2f;        // cull view-space z ≤ near (INRIA)
+    bool antialiased = false;       // Mip-Splatting opacity compensation
+    int sh_degree = -1;             // evaluate at most this degree (−1: the view's own)
+};
+
+// Per-pixel images, row-major, top row first.
+struct RenderOutput {
+    int width = 0, height = 0;
+    std::vector<float> rgb;          // H×W×3, linear, not clamped
+    std::vector<float> alpha;        // H×W, 1 − T_final
+    std::vector<float> depth;        // H×W, "D" = Σ w z
+    std::vector<float> depth_expected;  // H×W, "ED" = Σ w z / Σ w (0 where Σ w = 0)
+    // Counts for diagnostics.
+    int64_t num_visible = 0;         // Gaussians that touched at least one tile
+    int64_t num_skipped_invalid = 0; // non-finite or degenerate parameters, skipped
+};
+
+// Everything the backward pass needs from the forward pass (projected 2D quantities, tile lists, final
+// transmittance and last contributor per pixel). Opaque; reuse one across iterations to avoid reallocations.
+class RenderState {
+  public:
+    RenderState();
+    ~RenderState();
+    RenderState(RenderState&&) noexcept;
+    RenderState& operator=(RenderState&&) noexcept;
+    struct Impl;
+    Impl& impl() { return *impl_; }
+    const Impl& impl() const { return *impl_; }
+
+  private:
+    std::unique_ptr<Impl> impl_;
+};
+
+// Renders one view. When `state` is given, it is filled for RenderBackward.
+RenderOutput Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
+                    RenderState* state = nullptr);
+
+// dL/d(output image): any may be empty (= zero). Sizes as in RenderOutput.
+struct RenderGradients {
+    std::vector<float> rgb;              // H×W×3
+    std::vector<float> alpha;            // H×W
+    std::vector<float> depth;            // H×W (D)
+    std::vector<float> depth_expected;   // H×W (ED)
+};
+
+// dL/d(parameter) in the stored parameterisation, same layouts as GaussianView. Accumulated (+=) into the
+// arrays, which are resized (zero-filled) to the view's size if empty.
+struct GaussianGradients {
+    std::vector<float> means, log_scales, quats, opacities, sh;
+    void Resize(int64_t count, int sh_degree);
+};
+
+// Back-propagates through the forward pass recorded in `state` (which must come from Render with the same
+// gaussians, camera and options).
+void RenderBackward(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
+                    const RenderState& state, const RenderGradients& grad_output, GaussianGradients* grads);
+
+}  // namespace gh::splat
