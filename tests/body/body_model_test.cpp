@@ -197,6 +197,29 @@ TEST(LoadBodyModel, SmplxLayoutDrivesTheBodyJointsOnly) {
     EXPECT_LT((p.smpl_joints().row(22) - p.joints.row(28)).norm(), 1e-15);
 }
 
+// A random 60-vertex model with non-zero posedirs and shapedirs, posed by smplx (scripts/make_posedirs_golden.py):
+// checks the pose-feature ordering of the pose blend shapes, which the default body (zero posedirs) cannot.
+TEST(PoseBody, MatchesSmplxWithPoseBlendShapes) {
+    BodyModel m = LoadBodyModel(std::string(GH_TEST_DATA) + "/body/random_smpl.npz");
+    ASSERT_GT(m.posedirs.size(), 0);
+    io::Npz golden = io::ReadNpz(std::string(GH_TEST_DATA) + "/body/random_smpl_golden.npz");
+    std::vector<BodyPose> poses = PosesFromNpz(golden);
+    std::vector<double> verts = golden.GetDoubles("vertices"), joints = golden.GetDoubles("joints");
+    const int V = m.num_vertices();
+    double worst_v = 0, worst_j = 0;
+    for (size_t i = 0; i < poses.size(); ++i) {
+        PosedBody p = PoseBody(m, poses[i]);
+        for (int v = 0; v < V; ++v)
+            for (int c = 0; c < 3; ++c) worst_v = std::max(worst_v, std::abs(p.vertices(v, c) - verts[(i * V + v) * 3 + c]));
+        for (int k = 0; k < kNumSmplJoints; ++k)
+            for (int c = 0; c < 3; ++c) worst_j = std::max(worst_j, std::abs(p.joints(k, c) - joints[(i * 24 + k) * 3 + c]));
+    }
+    // smplx adds 1e-8 to every rotation vector before its norm (Rodrigues): agreement is ~1e-7 m, whereas a
+    // wrong pose-feature order or transposed posedirs is off by decimetres here.
+    EXPECT_LT(worst_v, 1e-6);
+    EXPECT_LT(worst_j, 1e-6);
+}
+
 TEST(PosesFromNpz, AcceptsSmplAndSmplHLayouts) {
     io::Npz npz("pose.npz");
     std::vector<float> poses(2 * 156, 0.f);
