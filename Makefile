@@ -20,9 +20,10 @@ help:
 	@echo "make demo       posed body -> Gaussians -> out/demo/"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
 
-$(DEPS_STAMP): scripts/install-deps.sh scripts/setup-python.sh
+$(DEPS_STAMP): scripts/install-deps.sh scripts/setup-python.sh scripts/fetch-minilm.sh
 	bash scripts/install-deps.sh
 	bash scripts/setup-python.sh $(PYTHON_ENV)
+	bash scripts/fetch-minilm.sh
 	@mkdir -p $(BUILD) && touch $@
 
 deps: $(DEPS_STAMP)

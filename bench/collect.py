@@ -15,6 +15,11 @@ for _fn, _rec in (("BM_SplatForward", "splat_forward"), ("BM_SplatForwardBackwar
             for _view, _view_name in ((0, "front"), (1, "side")):
                 NAMES[f"{_fn}/{_n}/{_size}/{_view}"] = (_rec, {"view": _view_name})
 
+# BM_MiniLmEncode/<0 short prompt (7 tokens), 1 long text (256 tokens)> → minilm_encode, one core.
+NAMES["BM_MiniLmEncode/0"] = ("minilm_encode", {"text": "short", "tokens": 7})
+NAMES["BM_MiniLmEncode/1"] = ("minilm_encode", {"text": "long", "tokens": 256})
+NAMES["BM_MiniLmEncodeBatch"] = ("minilm_encode_batch32", {"text": "short", "tokens": 7, "sentences": 32})
+
 
 def cpu_name():
     try:
