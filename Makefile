@@ -20,7 +20,7 @@ help:
 	@echo "make demo       posed body -> Gaussians -> out/demo/"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
 
-$(DEPS_STAMP): scripts/install-deps.sh scripts/setup-python.sh scripts/fetch-minilm.sh
+$(DEPS_STAMP): scripts/install-deps.sh scripts/setup-python.sh scripts/requirements-test.txt scripts/fetch-minilm.sh
 	bash scripts/install-deps.sh
 	bash scripts/setup-python.sh $(PYTHON_ENV)
 	bash scripts/fetch-minilm.sh

@@ -20,6 +20,15 @@ NAMES["BM_MiniLmEncode/0"] = ("minilm_encode", {"text": "short", "tokens": 7})
 NAMES["BM_MiniLmEncode/1"] = ("minilm_encode", {"text": "long", "tokens": 256})
 NAMES["BM_MiniLmEncodeBatch"] = ("minilm_encode_batch32", {"text": "short", "tokens": 7, "sentences": 32})
 
+# BM_Fid/<n>/<dim> → fid (two sets of n × dim features, library only); moments = one set's covariance,
+# distance = the symmetric-form square root and FID from given moments.
+for _n, _d in ((10000, 512),):
+    NAMES[f"BM_Fid/{_n}/{_d}"] = ("fid", {"n": _n, "dim": _d})
+for _n, _d in ((10000, 512), (10000, 2048)):
+    NAMES[f"BM_FidMoments/{_n}/{_d}"] = ("fid_moments", {"n": _n, "dim": _d})
+for _d in (512, 2048):
+    NAMES[f"BM_FidDistance/{_d}"] = ("fid_distance", {"dim": _d})
+
 
 def cpu_name():
     try:

@@ -1,2 +1,3 @@
 add_subdirectory(smpl2gs)
 add_subdirectory(gsrender)
+add_subdirectory(evalfid)

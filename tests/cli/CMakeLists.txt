@@ -23,3 +23,15 @@ foreach(case ${GSRENDER_CASES})
                    $<TARGET_FILE:gsrender> $<TARGET_FILE:smpl2gs> ${case})
   set_tests_properties(cli_gsrender_${case} PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}" TIMEOUT 300)
 endforeach()
+
+set(EVALFID_CASES
+  Good.test_help_and_version Good.test_features_identical_and_shifted Good.test_poses_pair_gives_fid_and_part_fid
+  Good.test_markdown_and_plot_outputs Good.test_fewer_samples_than_dimensions_warns_and_regularises
+  Good.test_multimodality_and_r_precision Good.test_leakage_clip_and_penetration
+  Bad.test_mismatched_dimensions_names_both_files Bad.test_nan_features_name_file_and_key
+  Bad.test_usage_errors_exit_2 Bad.test_parts_need_pose_features Bad.test_missing_file_and_key)
+foreach(case ${EVALFID_CASES})
+  add_test(NAME cli_evalfid_${case}
+           COMMAND ${GH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/evalfid_cli_test.py $<TARGET_FILE:evalfid> ${case})
+  set_tests_properties(cli_evalfid_${case} PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}" TIMEOUT 300)
+endforeach()

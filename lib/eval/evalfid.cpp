@@ -1,0 +1,298 @@
+#include "eval/evalfid.h"
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+#include "cli/tool.h"
+#include "eval/clip.h"
+#include "eval/features.h"
+#include "eval/fid.h"
+#include "eval/fid_kernels.h"
+#include "eval/leakage.h"
+#include "eval/t2m.h"
+#include "io/error.h"
+#include "io/file.h"
+#include "io/npz.h"
+
+namespace gh::eval {
+namespace {
+
+void RequirePositive(int64_t v, const char* option) {
+    if (v <= 0) throw UsageError(std::string(option) + " must be positive, got " + std::to_string(v));
+}
+
+// FID of two feature matrices with the warning the CLI promises for singular covariances.
+FidResult Fid(const RowMatrixXd& a, const RowMatrixXd& b, const std::string& what) {
+    const Moments ma = ComputeMoments(a), mb = ComputeMoments(b);
+    const FidResult r = FrechetDistance(ma, mb);
+    if (r.regularised) {
+        cli::Warn(what + ": " + std::to_string(std::min(a.rows(), b.rows())) + " samples for " +
+                  std::to_string(a.cols()) +
+                  " dimensions: the covariances are singular; reporting the "
+                  "regularised FID (1e-6·I added inside the square root, as the reference's retry)");
+    }
+    return r;
+}
+
+// Text embeddings aligned with the rows of `f`: (N,D), or (T,D) indexed by the set's text groups.
+bool TextEmbeddings(const io::Npz& npz, const std::string& key, const FeatureSet& f, RowMatrixXd* out) {
+    if (key.empty() || !npz.Has(key)) return false;
+    const io::Array& a = npz.Get(key);
+    const int64_t n = f.x.rows();
+    const bool by_group = !f.group.empty() && a.shape.size() == 2 && a.shape[0] != n;
+    if (a.shape.size() != 2 || (a.shape[0] != n && !by_group)) {
+        throw InputError(npz.source(), "key '" + key + "'",
+                         "has shape " + io::ShapeString(a.shape) + ", expected (" + std::to_string(n) +
+                             ",D) aligned with key '" + f.key + "' (or (T,D) per text)");
+    }
+    const std::vector<double> v = npz.GetDoubles(key);
+    const Eigen::Map<const RowMatrixXd> t(v.data(), a.shape[0], a.shape[1]);
+    out->resize(n, a.shape[1]);
+    for (int64_t i = 0; i < n; ++i) {
+        const int64_t row = by_group ? f.group[static_cast<size_t>(i)] : i;
+        if (row < 0 || row >= t.rows()) {
+            throw InputError(npz.source(), "key 'text_ids'",
+                             "has text id " + std::to_string(row) + " outside the rows of key '" + key + "'");
+        }
+        out->row(i) = t.row(row);
+    }
+    return true;
+}
+
+// "-v" timings of the stages, so speed reports can say where the time goes.
+class StageTimer {
+  public:
+    void Lap(const std::string& what) {
+        const auto now = std::chrono::steady_clock::now();
+        char buf[64];
+        std::snprintf(buf, sizeof(buf), ": %.3f s", std::chrono::duration<double>(now - last_).count());
+        cli::Verbose(what + buf);
+        last_ = now;
+    }
+
+  private:
+    std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
+Json SetJson(const FeatureSet& f) { return Json{{"file", f.source}, {"n", f.x.rows()}}; }
+
+}  // namespace
+
+void OutputOptions::Check() const {
+    if (output.empty()) throw UsageError("-o/--output must not be empty");
+    if (markdown && !markdown_file.empty()) throw UsageError("--markdown and --markdown-file are exclusive");
+    if (markdown && io::IsStdStream(output)) throw UsageError("--markdown and -o - would both use stdout");
+}
+
+void EvalFidOptions::Check() const {
+    if (real.empty() || gen.empty()) throw UsageError("--real and --gen are both required");
+    RequirePositive(diversity_times, "--diversity-times");
+    RequirePositive(multimodality_times, "--multimodality-times");
+    if (batch < 2) throw UsageError("--batch must be at least 2, got " + std::to_string(batch));
+    out.Check();
+}
+
+Json RunEvalFid(const EvalFidOptions& o) {
+    o.Check();
+    StageTimer timer;
+    const io::Npz real_npz = io::ReadNpz(o.real), gen_npz = io::ReadNpz(o.gen);
+    const FeatureSet real = LoadFeatureSet(real_npz, o.key, o.body_path);
+    const FeatureSet gen = LoadFeatureSet(gen_npz, real.key, o.body_path);
+    timer.Lap("read " + std::to_string(real.x.rows()) + "+" + std::to_string(gen.x.rows()) +
+              " samples of key '" + real.key + "'");
+    if (real.x.cols() != gen.x.cols()) {
+        throw Error(o.real + ", " + o.gen + ": key '" + real.key + "' has " + std::to_string(real.x.cols()) +
+                    " dimensions in " + o.real + " but " + std::to_string(gen.x.cols()) + " in " + o.gen);
+    }
+    for (const FeatureSet* f : {&real, &gen}) {
+        if (f->x.rows() < 2) {
+            throw InputError(f->source, "key '" + f->key + "'",
+                             "has " + std::to_string(f->x.rows()) + " samples, FID needs at least 2");
+        }
+    }
+    const bool parts = o.parts || !o.out.plot.empty();
+    if (parts && !real.joint_layout()) {
+        throw InputError(o.real, "key '" + real.key + "'",
+                         "holds external features; --parts/--plot need key 'poses' or 'joints'");
+    }
+    Json m;
+    const FidResult fid = Fid(real.x, gen.x, o.real + " vs " + o.gen);
+    m["fid"] = fid.fid;
+    timer.Lap(std::string("FID (") + kernels::Best().isa + " kernels)");
+    Json part_regularised = Json::object();
+    if (parts) {
+        Json pf = Json::object();
+        for (int p = 0; p < body::kNumParts; ++p) {
+            const auto& joints = kPartJoints[static_cast<size_t>(p)];
+            const FidResult r = Fid(SelectJoints(real.x, joints), SelectJoints(gen.x, joints),
+                                    std::string("part ") + body::kPartNames[p]);
+            pf[body::kPartNames[p]] = r.fid;
+            part_regularised[body::kPartNames[p]] = r.regularised;
+        }
+        m["part_fid"] = pf;
+    }
+    Json protocol{{"metric", "fid"},
+                  {"real", SetJson(real)},
+                  {"gen", SetJson(gen)},
+                  {"key", real.key},
+                  {"features", real.kind},
+                  {"dims", real.x.cols()},
+                  {"seed", o.seed},
+                  {"covariance", "unbiased (N-1), float64"},
+                  {"regularised", fid.regularised},
+                  {"regularisation_eps", 1e-6}};
+    if (parts) protocol["part_regularised"] = part_regularised;
+    if (real.joint_layout()) {
+        protocol["pose_features"] = "24 SMPL joints relative to the pelvis (72), zero betas, zero trans";
+        if (real.kind == "poses") protocol["body_model"] = body::ResolveBodyModelPath(o.body_path);
+    }
+
+    const DiversityResult div = Diversity(gen.x, o.diversity_times, o.seed);
+    m["diversity"] = div.value;
+    m["diversity_real"] = Diversity(real.x, o.diversity_times, o.seed).value;
+    protocol["diversity_pairs"] = div.pairs;
+    if (div.pairs < o.diversity_times) {
+        cli::Warn(o.gen + ": diversity from " + std::to_string(div.pairs) + " pairs (fewer samples than " +
+                  std::to_string(o.diversity_times) + ")");
+    }
+    if (!gen.group.empty()) {
+        const MultimodalityResult mm = Multimodality(gen.x, gen.group, o.multimodality_times, o.seed);
+        m["multimodality"] = mm.value;
+        protocol["multimodality_texts"] = mm.texts;
+        protocol["multimodality_pairs"] = mm.pairs_per_text;
+    }
+    for (const auto* set : {&gen, &real}) {
+        RowMatrixXd text;
+        if (!TextEmbeddings(set == &gen ? gen_npz : real_npz, o.text_key, *set, &text)) continue;
+        const RPrecisionResult rp = RPrecision(text, set->x, o.batch, o.seed);
+        const std::string suffix = set == &gen ? "" : "_real";
+        m["r_precision" + suffix] = Json{{"top1", rp.top[0]}, {"top2", rp.top[1]}, {"top3", rp.top[2]}};
+        m["matching_score" + suffix] = rp.matching_score;
+        protocol["r_precision_batch"] = rp.batch;
+        protocol["r_precision_batches" + suffix] = rp.batches;
+        protocol["text_key"] = o.text_key;
+    }
+    m["protocol"] = protocol;
+    timer.Lap("part FID, diversity, multimodality, R-precision");
+    WriteOutputs(o.out, m, parts ? m["part_fid"] : Json(), "Part-FID");
+    return m;
+}
+
+void LeakageOptions::Check() const {
+    if (input.empty()) throw UsageError("leakage: the input NPZ is required");
+    out.Check();
+}
+
+Json RunLeakage(const LeakageOptions& o) {
+    o.Check();
+    const LeakageResult r = SemanticLeakageFromNpz(io::ReadNpz(o.input));
+    Json matrix = Json::object(), pairs = Json::object(), bars = Json::object();
+    for (int e = 0; e < body::kNumParts; ++e) {
+        Json row = Json::object();
+        double off = 0;
+        for (int p = 0; p < body::kNumParts; ++p) {
+            row[body::kPartNames[p]] = r.matrix[e][p];  // NaN (no pair edits e) is written as null
+            off += p == e ? 0.0 : r.matrix[e][p];
+        }
+        matrix[body::kPartNames[e]] = row;
+        pairs[body::kPartNames[e]] = r.pairs[e];
+        bars[body::kPartNames[e]] = r.pairs[e] > 0 ? off / (body::kNumParts - 1) : 0.0;
+    }
+    Json m{{"leakage", Json{{"off_diagonal_mean", r.off_diagonal_mean},
+                            {"diagonal_mean", r.diagonal_mean},
+                            {"matrix", matrix},
+                            {"pairs", pairs}}},
+           {"protocol",
+            Json{{"metric", "leakage"},
+                 {"input", o.input},
+                 {"unit", "degrees"},
+                 {"change", "rotation angle between local joint rotations, mean over the part's joints"}}}};
+    WriteOutputs(o.out, m, bars, "Leakage per edited part (deg)");
+    return m;
+}
+
+void ClipOptions::Check() const {
+    if (images.empty() || text.empty()) throw UsageError("clip: --images and --text are required");
+    if (src_images.empty() != src_text.empty())
+        throw UsageError("clip: --src-images and --src-text go together");
+    RequirePositive(views, "--views");
+    if (prompt_index < 0) throw UsageError("--prompt-index must be >= 0");
+    if (!out.plot.empty()) throw UsageError("--plot applies to FID (Part-FID) and leakage");
+    out.Check();
+}
+
+Json RunClip(const ClipOptions& o) {
+    o.Check();
+    auto source = MakeNpzEmbeddingSource(o.text);
+    const RowMatrixXd images = source->ImageEmbeddings(o.images);
+    const RowMatrixXd texts = source->TextEmbeddings({});
+    if (o.prompt_index >= texts.rows()) {
+        throw InputError(o.text, "key 'text_embeds'",
+                         "has " + std::to_string(texts.rows()) + " rows, --prompt-index is " +
+                             std::to_string(o.prompt_index));
+    }
+    const Eigen::VectorXd text = texts.row(o.prompt_index).transpose();
+    const ClipScoreResult cs = ClipScore(images, text, o.views, o.seed);
+    Json m{{"clip_s", cs.score}};
+    if (!o.ref_images.empty())
+        m["clip_image"] = ClipImageSimilarity(images, source->ImageEmbeddings(o.ref_images));
+    if (!o.src_images.empty()) {
+        auto src = MakeNpzEmbeddingSource(o.src_text);
+        const RowMatrixXd src_texts = src->TextEmbeddings({});
+        m["clip_ds"] =
+            ClipDirectionalSimilarity(src->ImageEmbeddings(o.src_images), images,
+                                      src_texts.row(std::min(o.prompt_index, src_texts.rows() - 1)), text);
+    }
+    m["protocol"] = Json{{"metric", "clip"},
+                         {"images", o.images},
+                         {"available_views", images.rows()},
+                         {"views", cs.views.size()},
+                         {"view_indices", cs.views},
+                         {"seed", o.seed},
+                         {"dims", images.cols()},
+                         {"render", "120 azimuths, elevation 15 deg, radius 4"}};
+    WriteOutputs(o.out, m, Json(), "");
+    return m;
+}
+
+void PenetrationOptions::Check() const {
+    if (input.empty()) throw UsageError("penetration: the input NPZ is required");
+    if (!out.plot.empty()) throw UsageError("--plot applies to FID (Part-FID) and leakage");
+    out.Check();
+}
+
+Json RunPenetration(const PenetrationOptions& o) {
+    o.Check();
+    const PenetrationResult r = PenetrationStats(io::ReadNpz(o.input));
+    Json m{{"penetration", Json{{"mean", r.mean}, {"max", r.max}, {"fraction_frames", r.fraction_frames}}},
+           {"protocol", Json{{"metric", "penetration"},
+                             {"input", o.input},
+                             {"frames", r.frames},
+                             {"unit", "metres"},
+                             {"provisional", true}}}};
+    WriteOutputs(o.out, m, Json(), "");
+    return m;
+}
+
+void WriteOutputs(const OutputOptions& out, const Json& metrics, const Json& bars, const std::string& title) {
+    // Everything is rendered first and published together, so a failure leaves no partial output.
+    io::AtomicFile json(out.output);
+    json.buffer() = metrics.dump(2) + "\n";
+    const std::string md = out.markdown || !out.markdown_file.empty() ? MarkdownReport(metrics) : "";
+    std::unique_ptr<io::AtomicFile> md_file, png;
+    if (!out.markdown_file.empty()) {
+        md_file = std::make_unique<io::AtomicFile>(out.markdown_file);
+        md_file->buffer() = md;
+    }
+    if (!out.plot.empty()) {
+        png = std::make_unique<io::AtomicFile>(out.plot);
+        png->buffer() = EncodeBarChart(bars, title);
+    }
+    json.Commit();
+    if (md_file) md_file->Commit();
+    if (png) png->Commit();
+    if (out.markdown) std::cout << md << std::flush;
+}
+
+}  // namespace gh::eval

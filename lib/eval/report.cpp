@@ -1,0 +1,98 @@
+#include "eval/report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <vector>
+
+#include "io/error.h"
+
+namespace gh::eval {
+namespace {
+
+std::string Number(const Json& v) {
+    if (v.is_null()) return "–";
+    if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+    if (v.is_number_integer() || v.is_number_unsigned()) return std::to_string(v.get<int64_t>());
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%.4f", v.get<double>());
+    return buf;
+}
+
+}  // namespace
+
+std::string MarkdownReport(const Json& metrics) {
+    std::ostringstream md;
+    md << "| metric | value |\n|---|---:|\n";
+    for (const auto& [key, value] : metrics.items()) {
+        if (key == "protocol") continue;
+        if (value.is_number() || value.is_null()) md << "| " << key << " | " << Number(value) << " |\n";
+        if (!value.is_object()) continue;
+        for (const auto& [sub, v] : value.items()) {
+            if (v.is_number()) md << "| " << key << "." << sub << " | " << Number(v) << " |\n";
+        }
+    }
+    if (metrics.contains("leakage") && metrics["leakage"].contains("matrix")) {
+        const auto& m = metrics["leakage"]["matrix"];
+        md << "\nLeakage (degrees; rows: edited part, columns: measured part)\n\n| edited |";
+        std::string rule = "|---|";
+        for (const auto& [col, unused] : m.begin().value().items()) {
+            md << " " << col << " |";
+            rule += "---:|";
+        }
+        md << "\n" << rule << "\n";
+        for (const auto& [row, cols] : m.items()) {
+            md << "| " << row << " |";
+            for (const auto& [col, v] : cols.items()) md << " " << Number(v) << " |";
+            md << "\n";
+        }
+    }
+    if (metrics.contains("protocol")) md << "\nProtocol: `" << metrics["protocol"].dump() << "`\n";
+    return md.str();
+}
+
+std::string EncodeBarChart(const Json& values, const std::string& title) {
+    const int width = 720, height = 420, left = 70, right = 20, top = 50, bottom = 60;
+    cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+    std::vector<std::pair<std::string, double>> bars;
+    for (const auto& [k, v] : values.items()) bars.emplace_back(k, v.is_number() ? v.get<double>() : 0.0);
+    if (bars.empty()) throw Error("plot: no values to draw");
+    double vmax = 0;
+    for (const auto& b : bars) vmax = std::max(vmax, b.second);
+    if (!(vmax > 0)) vmax = 1;
+    const int plot_w = width - left - right, plot_h = height - top - bottom;
+    const double slot = static_cast<double>(plot_w) / static_cast<double>(bars.size());
+    const auto font = cv::FONT_HERSHEY_SIMPLEX;
+    cv::putText(img, title, {left, 30}, font, 0.7, cv::Scalar(0, 0, 0), 2, cv::LINE_AA);
+    // Axes and four gridlines with their values.
+    for (int g = 0; g <= 4; ++g) {
+        const int y = top + plot_h - plot_h * g / 4;
+        cv::line(img, {left, y}, {width - right, y}, cv::Scalar(220, 220, 220), 1);
+        char buf[32];
+        std::snprintf(buf, sizeof(buf), "%.3g", vmax * g / 4);
+        cv::putText(img, buf, {5, y + 5}, font, 0.45, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
+    }
+    cv::line(img, {left, top}, {left, top + plot_h}, cv::Scalar(0, 0, 0), 1);
+    for (size_t i = 0; i < bars.size(); ++i) {
+        const int x0 = left + static_cast<int>(slot * (static_cast<double>(i) + 0.15));
+        const int x1 = left + static_cast<int>(slot * (static_cast<double>(i) + 0.85));
+        const int h = static_cast<int>(std::lround(plot_h * std::max(0.0, bars[i].second) / vmax));
+        cv::rectangle(img, {x0, top + plot_h - h}, {x1, top + plot_h}, cv::Scalar(180, 119, 31), cv::FILLED);
+        char buf[32];
+        std::snprintf(buf, sizeof(buf), "%.3g", bars[i].second);
+        cv::putText(img, buf, {x0, top + plot_h - h - 6}, font, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+        cv::putText(img, bars[i].first, {x0, top + plot_h + 22}, font, 0.45, cv::Scalar(0, 0, 0), 1,
+                    cv::LINE_AA);
+    }
+    std::vector<uchar> png;
+    // Encoding in memory lets the caller publish it with io::AtomicFile (temp file + rename), no suffix
+    // needed.
+    if (!cv::imencode(".png", img, png)) throw Error("plot: PNG encoding failed");
+    return std::string(reinterpret_cast<const char*>(png.data()), png.size());
+}
+
+}  // namespace gh::eval

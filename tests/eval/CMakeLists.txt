@@ -1,0 +1,5 @@
+gh_add_gtest(eval_fid_test SOURCES fid_test.cpp LIBS gh_eval TBB::tbb)
+gh_add_gtest(eval_features_test SOURCES features_test.cpp LIBS gh_eval)
+gh_add_gtest(eval_t2m_test SOURCES t2m_test.cpp LIBS gh_eval)
+gh_add_gtest(eval_clip_test SOURCES clip_test.cpp LIBS gh_eval)
+gh_add_gtest(eval_leakage_test SOURCES leakage_test.cpp LIBS gh_eval)
