@@ -3,6 +3,7 @@
 // work the kernel schedules) per second and the fraction of the DESIGN.md §4 cost model (2.7 G/s forward,
 // 0.9 G/s forward+backward on 2 AVX2 cores).
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <Eigen/Core>
 
@@ -72,6 +73,13 @@ Camera BodyCamera(const gh::io::GaussianCloud& cloud, int size, bool side) {
 }
 
 // Pixels the kernel evaluates: Σ over (tile, Gaussian) pairs of |box ∩ tile|.
+// Process CPU time (all threads) in seconds: under load from other jobs this is steadier than wall time.
+double ProcessCpuSeconds() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 double Evaluations(const gh::splat::RenderState& state) {
     const auto& st = state.impl().state;
     const int ts = gh::splat::internal::kTileSize;
@@ -95,15 +103,18 @@ void BM_SplatForward(benchmark::State& state) {
     const gh::splat::GaussianView view = gh::splat::ViewOf(cloud);
     gh::splat::RenderOptions opt;
     gh::splat::RenderState rs;
+    const double cpu0 = ProcessCpuSeconds();
     for (auto _ : state) {
         gh::splat::RenderOutput out = gh::splat::Render(view, cam, opt, &rs);
         benchmark::DoNotOptimize(out.rgb.data());
     }
+    state.counters["cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) / double(state.iterations());
     const double evals = Evaluations(rs);
     state.counters["gaussians"] = static_cast<double>(cloud.size());
     state.counters["width"] = cam.width;
     state.counters["height"] = cam.height;
     state.counters["evals"] = evals;
+    state.counters["pairs"] = static_cast<double>(rs.impl().state.tile_entries.size());
     state.counters["evals_per_s"] = benchmark::Counter(evals, benchmark::Counter::kIsIterationInvariantRate);
     state.counters["cost_model_fraction"] =
         benchmark::Counter(evals / 2.7e9, benchmark::Counter::kIsIterationInvariantRate);
@@ -125,16 +136,19 @@ void BM_SplatForwardBackward(benchmark::State& state) {
     g.alpha.assign(pixels, 0.1f);
     gh::splat::GaussianGradients grads;
     grads.Resize(cloud.size(), cloud.sh_degree);
+    const double cpu0 = ProcessCpuSeconds();
     for (auto _ : state) {
         gh::splat::RenderOutput out = gh::splat::Render(view, cam, opt, &rs);
         gh::splat::RenderBackward(view, cam, opt, rs, g, &grads);
         benchmark::DoNotOptimize(grads.means.data());
     }
+    state.counters["cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) / double(state.iterations());
     const double evals = Evaluations(rs);
     state.counters["gaussians"] = static_cast<double>(cloud.size());
     state.counters["width"] = cam.width;
     state.counters["height"] = cam.height;
     state.counters["evals"] = evals;
+    state.counters["pairs"] = static_cast<double>(rs.impl().state.tile_entries.size());
     state.counters["evals_per_s"] = benchmark::Counter(evals, benchmark::Counter::kIsIterationInvariantRate);
     state.counters["cost_model_fraction"] =
         benchmark::Counter(evals / 0.9e9, benchmark::Counter::kIsIterationInvariantRate);

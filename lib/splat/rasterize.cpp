@@ -161,9 +161,11 @@ struct Projection {
 };
 
 // Returns kVisible / kCulled / kInvalid; fills `proj` and `splat` as far as it got.
+// `tight_box` = false (the backward pass, which needs only the projection) keeps the square 3σ box: a superset
+// of the tight one, so a Gaussian visible in the forward pass stays visible.
 template <typename S>
 uint8_t Project(const GaussiansT<S>& g, int64_t i, const CameraS<S>& cam, int degree, bool antialiased,
-                S near_plane, Projection<S>* proj, Splat<S>* splat) {
+                S near_plane, Projection<S>* proj, Splat<S>* splat, bool tight_box = true) {
     Projection<S>& w = *proj;
     const int k_stored = NumShCoeffs(g.sh_degree);
     const S* mean = g.means + i * 3;
@@ -264,10 +266,34 @@ uint8_t Project(const GaussiansT<S>& g, int64_t i, const CameraS<S>& cam, int de
         !std::isfinite(s.b) || !std::isfinite(s.c)) {
         return internal::kInvalid;
     }
+    w.opacity = S(1) / (S(1) + std::exp(-g.opacities[i]));
+    s.opacity = w.opacity * w.rho;
+    if (!(s.opacity >= S(kMinAlpha))) return internal::kCulled;
+
+    // Where α = o·exp(power) ≥ 1/255 at all: q = dᵀ K d ≤ 2 ln(255 o), K the conic. s.r2 is that bound with
+    // a margin that covers the float rounding of the tile kernels' power, exp and α (so no pixel the kernels
+    // would keep is ever skipped); the box and the per-row ranges of the kernels are cut to that ellipse.
+    const double ka = static_cast<double>(s.a), kb = static_cast<double>(s.b), kc = static_cast<double>(s.c);
+    const double kdet = ka * kc - kb * kb;
+    S half_x = radius, half_y = radius;
+    s.r2 = std::numeric_limits<S>::infinity();
+    if (tight_box && kdet > 0 && ka > 0 && kc > 0) {
+        const double sxx = kc / kdet, syy = ka / kdet;  // the (float) conic's inverse
+        const double cond = ka * sxx + kc * syy + 2 * std::abs(kb) * std::sqrt(sxx * syy);
+        // (ln in S: its rounding, ~1e-7, is far inside the margin)
+        const double r2 = 2 * static_cast<double>(std::log(std::max(S(255) * s.opacity, S(1))));
+        const double r2m = r2 * (1 + 1e-5 * cond) + 1e-4;
+        if (std::isfinite(r2m)) {
+            s.r2 = static_cast<S>(r2m);
+            // (+1e-5 relative, 1e-3 px: covers the rounding of the box bounds below, u ± half, in S)
+            half_x = static_cast<S>(std::min(static_cast<double>(radius), std::sqrt(r2m * sxx) * (1 + 1e-5) + 1e-3));
+            half_y = static_cast<S>(std::min(static_cast<double>(radius), std::sqrt(r2m * syy) * (1 + 1e-5) + 1e-3));
+        }
+    }
     // Pixel i is inside when |i + 0.5 − u| ≤ r. Clip in floating point before converting, so a huge radius
     // or a far-off mean cannot overflow the integers (INRIA #781).
-    const S fx0 = std::ceil(s.u - radius - S(0.5)), fx1 = std::floor(s.u + radius - S(0.5));
-    const S fy0 = std::ceil(s.v - radius - S(0.5)), fy1 = std::floor(s.v + radius - S(0.5));
+    const S fx0 = std::ceil(s.u - half_x - S(0.5)), fx1 = std::floor(s.u + half_x - S(0.5));
+    const S fy0 = std::ceil(s.v - half_y - S(0.5)), fy1 = std::floor(s.v + half_y - S(0.5));
     if (fx1 < 0 || fy1 < 0 || fx0 > S(cam.width - 1) || fy0 > S(cam.height - 1) || fx0 > fx1 || fy0 > fy1) {
         return internal::kCulled;
     }
@@ -275,10 +301,6 @@ uint8_t Project(const GaussiansT<S>& g, int64_t i, const CameraS<S>& cam, int de
     s.box[1] = static_cast<int32_t>(std::max(fy0, S(0)));
     s.box[2] = static_cast<int32_t>(std::min(fx1, S(cam.width - 1)));
     s.box[3] = static_cast<int32_t>(std::min(fy1, S(cam.height - 1)));
-
-    w.opacity = S(1) / (S(1) + std::exp(-g.opacities[i]));
-    s.opacity = w.opacity * w.rho;
-    if (!(s.opacity >= S(kMinAlpha))) return internal::kCulled;
 
     // View-dependent colour: direction from the camera centre to the mean.
     for (int k = 0; k < 3; ++k) w.dir[k] = mean[k] - cam.center[k];
@@ -345,7 +367,9 @@ template <typename S>
 void BinTiles(StateT<S>* st) {
     const int64_t n = st->count;
     st->order.clear();
+    st->order.reserve(static_cast<size_t>(n));
     std::vector<uint32_t> keys;
+    keys.reserve(static_cast<size_t>(n));
     for (int64_t i = 0; i < n; ++i) {
         if (st->status[i] == internal::kVisible) {
             st->order.push_back(static_cast<int32_t>(i));
@@ -355,16 +379,19 @@ void BinTiles(StateT<S>* st) {
     RadixSort(&keys, &st->order);
     const int64_t m = static_cast<int64_t>(st->order.size());
     st->sorted.resize(static_cast<size_t>(m));
-    for (int64_t r = 0; r < m; ++r) st->sorted[r] = st->splats[st->order[r]];
     const int num_tiles = st->tiles_x * st->tiles_y;
     st->pair_offsets.resize(static_cast<size_t>(m) + 1);
     st->pair_offsets[0] = 0;
-    for (int64_t r = 0; r < m; ++r) {
-        const int32_t* box = st->sorted[r].box;
-        const int64_t tiles = int64_t(box[2] / kTileSize - box[0] / kTileSize + 1) *
-                              (box[3] / kTileSize - box[1] / kTileSize + 1);
-        st->pair_offsets[r + 1] = st->pair_offsets[r] + tiles;
-    }
+    // Gather in depth order and count each Gaussian's tiles in parallel, then a (cheap) serial prefix sum.
+    tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
+        for (int64_t r = range.begin(); r < range.end(); ++r) {
+            st->sorted[r] = st->splats[st->order[r]];
+            const int32_t* box = st->sorted[r].box;
+            st->pair_offsets[r + 1] = int64_t(box[2] / kTileSize - box[0] / kTileSize + 1) *
+                                      (box[3] / kTileSize - box[1] / kTileSize + 1);
+        }
+    });
+    for (int64_t r = 0; r < m; ++r) st->pair_offsets[r + 1] += st->pair_offsets[r];
     const int64_t num_pairs = st->pair_offsets[m];
     constexpr int kChunks = 32;
     const int64_t chunk_size = (m + kChunks - 1) / kChunks;
@@ -412,7 +439,7 @@ void BinTiles(StateT<S>* st) {
 // Front-to-back compositing of one tile (3DGS Eq. 3), 8 pixels at a time with per-lane state only, so the
 // lane loops vectorise without reductions.
 template <typename S>
-void ForwardTile(int tile, const S background[3], StateT<S>* st, ImagesT<S>* out) {
+void ForwardTile(int tile, const S background[3], bool write_state, StateT<S>* st, ImagesT<S>* out) {
     constexpr int kPixels = kTileSize * kTileSize;
     const int tx = tile % st->tiles_x, ty = tile / st->tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
@@ -493,6 +520,7 @@ void ForwardTile(int tile, const S background[3], StateT<S>* st, ImagesT<S>* out
             out->depth[pix] = dep[p];
             const S ed = wsum[p] > S(0) ? dep[p] / wsum[p] : S(0);
             out->depth_expected[pix] = ed;
+            if (!write_state) continue;
             st->final_t[pix] = trans[p];
             st->weight_sum[pix] = wsum[p];
             st->depth_expected[pix] = ed;
@@ -558,6 +586,8 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
     const int64_t begin = st.tile_offsets[tile];
     const S min_alpha = S(kMinAlpha), max_alpha = S(kMaxAlpha);
     alignas(64) S acc[kPairGrads][kLanes];
+    std::fill(pair_grads + (begin + max_last) * kPairGrads, pair_grads + st.tile_offsets[tile + 1] * kPairGrads,
+              S(0));  // pairs behind every pixel's last contributor
     for (int64_t e = begin + max_last - 1; e >= begin; --e) {
         const Splat<S>& s = st.sorted[st.tile_entries[e]];
         const int lx0 = std::max(s.box[0] - x0, 0), lx1 = std::min(s.box[2] - x0, kTileSize - 1);
@@ -645,11 +675,12 @@ bool UseAvx2() {
 }
 
 template <>
-void ForwardTile<float>(int tile, const float background[3], StateT<float>* st, ImagesT<float>* out) {
+void ForwardTile<float>(int tile, const float background[3], bool write_state, StateT<float>* st,
+                        ImagesT<float>* out) {
 #ifdef GH_SPLAT_HAVE_AVX2
-    if (UseAvx2()) return avx2::ForwardTileF(tile, background, st, out);
+    if (UseAvx2()) return avx2::ForwardTileF(tile, background, write_state, st, out);
 #endif
-    sse::ForwardTileF(tile, background, st, out);
+    sse::ForwardTileF(tile, background, write_state, st, out);
 }
 
 template <>
@@ -796,10 +827,15 @@ void RenderT(const GaussiansT<S>& gaussians, const Camera& camera, const RenderO
     st->tiles_y = (height + kTileSize - 1) / kTileSize;
     st->count = std::max<int64_t>(gaussians.count, 0);
     st->sh_degree = EvaluatedDegree(gaussians.sh_degree, options);
-    st->final_t.assign(pixels, S(1));
-    st->weight_sum.assign(pixels, S(0));
-    st->depth_expected.assign(pixels, S(0));
-    st->last.assign(pixels, 0);
+    // Every pixel is written by its tile below: no fill needed (the state is reused across frames).
+    // Without a caller's state nothing reads them: not even allocated.
+    const bool write_state = state != nullptr;
+    if (write_state) {
+        st->final_t.resize(pixels);
+        st->weight_sum.resize(pixels);
+        st->depth_expected.resize(pixels);
+        st->last.resize(pixels);
+    }
     const S background[3] = {static_cast<S>(options.background[0]), static_cast<S>(options.background[1]),
                              static_cast<S>(options.background[2])};
     const CameraS<S> cam = ConvertCamera<S>(camera);
@@ -820,7 +856,9 @@ void RenderT(const GaussiansT<S>& gaussians, const Camera& camera, const RenderO
     BinTiles<S>(st);
     tbb::parallel_for(tbb::blocked_range<int>(0, st->tiles_x * st->tiles_y, 1),
                       [&](const tbb::blocked_range<int>& range) {
-                          for (int t = range.begin(); t < range.end(); ++t) ForwardTile<S>(t, background, st, out);
+                          for (int t = range.begin(); t < range.end(); ++t) {
+                              ForwardTile<S>(t, background, write_state, st, out);
+                          }
                       });
 }
 
@@ -841,11 +879,12 @@ void RenderBackwardT(const GaussiansT<S>& gaussians, const Camera& camera, const
     const S background[3] = {static_cast<S>(options.background[0]), static_cast<S>(options.background[1]),
                              static_cast<S>(options.background[2])};
     const int64_t num_pairs = static_cast<int64_t>(st.tile_entries.size());
-    std::vector<S> pair_grads(static_cast<size_t>(num_pairs) * kPairGrads, S(0));
+    // Every slot is written by its tile (zeros past the tile's last contributor): no fill here.
+    std::unique_ptr<S[]> pair_grads(new S[static_cast<size_t>(num_pairs) * kPairGrads]);
     tbb::parallel_for(tbb::blocked_range<int>(0, st.tiles_x * st.tiles_y, 1),
                       [&](const tbb::blocked_range<int>& range) {
                           for (int t = range.begin(); t < range.end(); ++t) {
-                              BackwardTile<S>(t, background, st, grad_output, pair_grads.data());
+                              BackwardTile<S>(t, background, st, grad_output, pair_grads.get());
                           }
                       });
     const CameraS<S> cam = ConvertCamera<S>(camera);
@@ -859,15 +898,15 @@ void RenderBackwardT(const GaussiansT<S>& gaussians, const Camera& camera, const
             S g2d[kPairGrads] = {};
             bool any = false;
             for (int64_t pair = st.pair_offsets[r]; pair < st.pair_offsets[r + 1]; ++pair) {
-                const S* src = pair_grads.data() + st.pair_entries[pair] * kPairGrads;
+                const S* src = pair_grads.get() + st.pair_entries[pair] * kPairGrads;
                 for (int k = 0; k < kPairGrads; ++k) {
                     g2d[k] += src[k];
                     any = any || src[k] != S(0);
                 }
             }
             if (!any) continue;
-            if (Project<S>(gaussians, i, cam, st.sh_degree, options.antialiased, near_plane, &proj, &splat) !=
-                kVisible) {
+            if (Project<S>(gaussians, i, cam, st.sh_degree, options.antialiased, near_plane, &proj, &splat,
+                           /*tight_box=*/false) != kVisible) {
                 continue;  // parameters changed since the forward pass
             }
             BackwardGaussian<S>(gaussians, i, cam, st.sh_degree, options.antialiased, proj, splat, g2d, grads);

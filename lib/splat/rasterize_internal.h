@@ -49,12 +49,13 @@ struct GradsT {
 
 // What the tile loops read per Gaussian (projected mean, conic, effective opacity, colour, depth, pixel box).
 template <typename S>
-struct Splat {
+struct alignas(16 * sizeof(S)) Splat {  // one cache line for float
     S u, v;          // mean in pixel coordinates (pixel (i, j) centre at (i + 0.5, j + 0.5))
     S a, b, c;       // conic = inverse of the dilated 2D covariance
     S opacity;       // sigmoid(logit) · ρ (ρ = 1 unless antialiased)
     S color[3];      // max(SH + 0.5, 0)
     S depth;         // view-space z of the mean
+    S r2;            // α ≥ 1/255 only where dᵀ (a b; b c) d ≤ r2 (with a rounding margin; +Inf: no bound)
     int32_t box[4];  // inclusive pixel box x0, y0, x1, y1, clipped to the image
 };
 
