@@ -7,7 +7,7 @@ CMAKE_ARGS ?=
 PYTHON_ENV := .venv
 DEPS_STAMP := $(BUILD)/.deps-stamp
 
-.PHONY: all deps build test test-asan bench demo fuzz fuzz-run clean help
+.PHONY: all deps build test test-asan test-llm bench demo fuzz fuzz-run clean help
 
 all: build
 
@@ -16,6 +16,7 @@ help:
 	@echo "make            build Release into $(BUILD)/ (Ninja)"
 	@echo "make test       run the whole test suite (CTest)"
 	@echo "make test-asan  run the suite under ASan+UBSan ($(ASAN_BUILD)/)"
+	@echo "make test-llm   partparse --llm against a local llama.cpp server (first run builds it, ~8 min)"
 	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
 	@echo "make demo       posed body -> Gaussians -> out/demo/"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
@@ -56,3 +57,7 @@ fuzz: $(DEPS_STAMP)
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)
+
+# Not part of `make test`: builds llama-cpp-python into build/llm-venv and serves a 253 MB model locally.
+test-llm: build
+	bash scripts/test-llm.sh $(BUILD)

@@ -35,3 +35,17 @@ foreach(case ${EVALFID_CASES})
            COMMAND ${GH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/evalfid_cli_test.py $<TARGET_FILE:evalfid> ${case})
   set_tests_properties(cli_evalfid_${case} PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}" TIMEOUT 300)
 endforeach()
+
+set(PARTPARSE_CASES
+  Good.test_help_and_version Good.test_npz_single_read_by_numpy Good.test_object_keys Good.test_json_output
+  Good.test_stdin_batch_and_stdout_npz Good.test_stdout_json_flag_and_single_stdin
+  Good.test_text_file_batch_json_and_forced_batch Good.test_embed Good.test_llm_valid_answer
+  Good.test_llm_invalid_then_valid_is_retried Good.test_llm_fallback
+  Bad.test_usage_errors_exit_2 Bad.test_empty_prompt Bad.test_invalid_utf8 Bad.test_unreadable_text_file Bad.test_bad_url
+  Bad.test_connection_refused Bad.test_server_garbage Bad.test_schema_invalid_answers Bad.test_error_statuses
+  Bad.test_server_timeout Bad.test_missing_api_key_variable Bad.test_unwritable_output Bad.test_bad_lexicon)
+foreach(case ${PARTPARSE_CASES})
+  add_test(NAME cli_partparse_${case}
+           COMMAND ${GH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/partparse_cli_test.py $<TARGET_FILE:partparse> ${case})
+  set_tests_properties(cli_partparse_${case} PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}" TIMEOUT 120)
+endforeach()
