@@ -4,6 +4,7 @@ add_library(gh_io STATIC
   npz.cpp
   ply.cpp
   gaussian_ply.cpp
+  utf8.cpp
   image.cpp
 )
 target_include_directories(gh_io PUBLIC ${PROJECT_SOURCE_DIR}/lib)

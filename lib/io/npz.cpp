@@ -12,6 +12,7 @@
 
 #include "io/error.h"
 #include "io/file.h"
+#include "io/utf8.h"
 
 namespace gh::io {
 
@@ -97,27 +98,7 @@ std::string JoinShape(const std::vector<int64_t>& shape, const char* sep) {
     return s + (shape.size() == 1 ? ",)" : ")");
 }
 
-// ---- UTF-8 <-> UCS-4 ----
-
-void AppendUtf8(std::string& out, uint32_t cp) {
-    // numpy strings may hold lone surrogates or junk from foreign writers: show them as U+FFFD.
-    if (cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) cp = 0xFFFD;
-    if (cp < 0x80) {
-        out.push_back(static_cast<char>(cp));
-    } else if (cp < 0x800) {
-        out.push_back(static_cast<char>(0xC0 | (cp >> 6)));
-        out.push_back(static_cast<char>(0x80 | (cp & 0x3F)));
-    } else if (cp < 0x10000) {
-        out.push_back(static_cast<char>(0xE0 | (cp >> 12)));
-        out.push_back(static_cast<char>(0x80 | ((cp >> 6) & 0x3F)));
-        out.push_back(static_cast<char>(0x80 | (cp & 0x3F)));
-    } else {
-        out.push_back(static_cast<char>(0xF0 | (cp >> 18)));
-        out.push_back(static_cast<char>(0x80 | ((cp >> 12) & 0x3F)));
-        out.push_back(static_cast<char>(0x80 | ((cp >> 6) & 0x3F)));
-        out.push_back(static_cast<char>(0x80 | (cp & 0x3F)));
-    }
-}
+// ---- UTF-8 <-> UCS-4 (encoding: io/utf8.h) ----
 
 // Strict decoder (no overlongs, surrogates or values past U+10FFFF); false on malformed input.
 bool DecodeUtf8(const std::string& s, std::vector<uint32_t>& out) {
@@ -763,7 +744,7 @@ std::vector<std::string> Array::Strings() const {
         const uint8_t* p = data.data() + i * itemsize();
         int64_t n = str_len;
         while (n > 0 && LoadAs<uint32_t>(p + 4 * (n - 1)) == 0) --n;  // numpy pads with NULs
-        for (int64_t c = 0; c < n; ++c) AppendUtf8(out[i], LoadAs<uint32_t>(p + 4 * c));
+        for (int64_t c = 0; c < n; ++c) AppendUtf8(out[i], static_cast<char32_t>(LoadAs<uint32_t>(p + 4 * c)));
     }
     return out;
 }

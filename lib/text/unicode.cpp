@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <iterator>
 
+#include "io/utf8.h"
+
 namespace gh::text {
 
 namespace detail {
@@ -83,24 +85,7 @@ std::u32string DecodeUtf8(std::string_view utf8) {
     return out;
 }
 
-void AppendUtf8(char32_t cp, std::string& out) {
-    if (cp > 0x10FFFF || (cp >= 0xD800 && cp < 0xE000)) cp = kReplacementChar;
-    if (cp < 0x80) {
-        out.push_back(static_cast<char>(cp));
-    } else if (cp < 0x800) {
-        out.push_back(static_cast<char>(0xC0 | (cp >> 6)));
-        out.push_back(static_cast<char>(0x80 | (cp & 0x3F)));
-    } else if (cp < 0x10000) {
-        out.push_back(static_cast<char>(0xE0 | (cp >> 12)));
-        out.push_back(static_cast<char>(0x80 | ((cp >> 6) & 0x3F)));
-        out.push_back(static_cast<char>(0x80 | (cp & 0x3F)));
-    } else {
-        out.push_back(static_cast<char>(0xF0 | (cp >> 18)));
-        out.push_back(static_cast<char>(0x80 | ((cp >> 12) & 0x3F)));
-        out.push_back(static_cast<char>(0x80 | ((cp >> 6) & 0x3F)));
-        out.push_back(static_cast<char>(0x80 | (cp & 0x3F)));
-    }
-}
+void AppendUtf8(char32_t cp, std::string& out) { io::AppendUtf8(out, cp); }
 
 std::string EncodeUtf8(std::u32string_view text) {
     std::string out;
