@@ -10,6 +10,7 @@ FIDs agree. Uses the Python it runs under (it needs numpy and scipy: the .venv o
 """
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -53,20 +54,26 @@ def main(binary, sizes, repeats=3):
             np.savez(pa, features=a)
             np.savez(pb, features=b)
             # Best of `repeats` for both sides: the machine is shared, and the minimum is the least disturbed run.
-            ours = ref = float("inf")
+            ours = ours_fid = ref = float("inf")
             for _ in range(repeats):
                 t0 = time.perf_counter()
-                subprocess.run([binary, "--real", pa, "--gen", pb, "-o", out, "-q"], check=True)
+                r = subprocess.run([binary, "--real", pa, "--gen", pb, "-o", out, "-v"], check=True,
+                                   capture_output=True, text=True)
                 ours = min(ours, time.perf_counter() - t0)
+                # -v reports the FID's own time ("evalfid: FID (avx2 kernels): 0.147 s"): compute vs compute.
+                m = re.search(r"FID \(.*\): ([0-9.]+) s", r.stderr)
+                if m:
+                    ours_fid = min(ours_fid, float(m.group(1)))
             fid_ours = json.load(open(out))["fid"]
             for _ in range(repeats if n * dim <= 10_000_000 else 1):  # scipy's 2048-d sqrtm takes minutes
                 t0 = time.perf_counter()
                 fid_ref = float(np.real(scipy_fid(a, b)))
                 ref = min(ref, time.perf_counter() - t0)
             rel = abs(fid_ours - fid_ref) / abs(fid_ref)
-            print(f"N={n:6d} D={dim:5d}  evalfid {ours:8.3f} s (incl. I/O)   numpy+scipy {ref:8.3f} s (compute only)"
-                  f" [best of {repeats}]"
-                  f"   ratio {ref / ours:6.2f}x   fid {fid_ours:.6f} vs {fid_ref:.6f} (rel {rel:.1e})")
+            print(f"N={n:6d} D={dim:5d}  evalfid {ours:8.3f} s (incl. I/O), {ours_fid:8.3f} s (FID only)   "
+                  f"numpy+scipy {ref:8.3f} s (compute only) [best of {repeats}]   "
+                  f"ratio {ref / ours:5.2f}x end to end, {ref / ours_fid:5.2f}x compute   "
+                  f"fid {fid_ours:.6f} vs {fid_ref:.6f} (rel {rel:.1e})")
 
 
 if __name__ == "__main__":
