@@ -703,6 +703,17 @@ void AppendHeader(std::string& out, const PlyFile& ply, PlyFormat format) {
     out += "end_header\n";
 }
 
+// A list's length in its declared count type; throws when it does not fit (e.g. 300 items with a uchar count).
+template <class C>
+C ListLengthAs(const PlyElement& el, const PlyProperty& p, int64_t row, int64_t len) {
+    C c;
+    if (!ConvertValue(len, &c)) {
+        throw Error("PLY writer: " + PropertyField(el.name(), p.name) + ": row " + std::to_string(row) +
+                    ": list length " + std::to_string(len) + " does not fit in " + PlyTypeName(p.count_type));
+    }
+    return c;
+}
+
 void AppendBinaryElement(std::string& out, const PlyElement& el, bool swap) {
     if (el.properties().empty() || el.count() == 0) return;
     size_t row_size = 0;
@@ -743,13 +754,7 @@ void AppendBinaryElement(std::string& out, const PlyElement& el, bool swap) {
             const int64_t len = p.list_offsets[r + 1] - first;
             VisitType(p.count_type, [&](auto tag) {
                 using C = decltype(tag);
-                C c;
-                if (!ConvertValue(len, &c)) {
-                    throw Error("PLY writer: " + PropertyField(el.name(), p.name) + ": row " +
-                                std::to_string(r) + ": list length " + std::to_string(len) +
-                                " does not fit in " + PlyTypeName(p.count_type));
-                }
-                StoreValue(buf, c);
+                StoreValue(buf, ListLengthAs<C>(el, p, r, len));
             });
             const int count_size = PlyTypeSize(p.count_type);
             if (swap) CopyValue<true>(buf, buf, count_size);
@@ -797,15 +802,7 @@ void AppendAsciiElement(std::string& out, const PlyElement& el) {
             }
             const int64_t first = p.list_offsets[r];
             const int64_t len = p.list_offsets[r + 1] - first;
-            VisitType(p.count_type, [&](auto tag) {
-                using C = decltype(tag);
-                C c;
-                if (!ConvertValue(len, &c)) {
-                    throw Error("PLY writer: " + PropertyField(el.name(), p.name) + ": row " +
-                                std::to_string(r) + ": list length " + std::to_string(len) +
-                                " does not fit in " + PlyTypeName(p.count_type));
-                }
-            });
+            VisitType(p.count_type, [&](auto tag) { ListLengthAs<decltype(tag)>(el, p, r, len); });
             sep();
             out += std::to_string(len);
             for (int64_t i = 0; i < len; ++i) {

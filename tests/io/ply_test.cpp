@@ -638,6 +638,25 @@ TEST(PlyWriter, RejectsWhatCannotBeWritten) {
     EXPECT_THROW(dup.AddElement("vertex", 1), Error);
     dup.elements.emplace_back("vertex", 1);  // around AddElement's check
     EXPECT_THROW(SerializePly(dup, PlyFormat::kAscii), Error);
+    // A 300-item list cannot carry a uchar count, in any format (SetListColumn refuses it too; build it raw).
+    PlyFile lists;
+    PlyProperty raw;
+    raw.name = "vertex_indices";
+    raw.is_list = true;
+    raw.count_type = PlyType::kUInt8;
+    raw.type = PlyType::kInt32;
+    raw.data.assign(300 * 4, 0);
+    raw.list_offsets = {0, 300};
+    lists.AddElement("face", 1).AddRaw(raw);
+    for (PlyFormat format : {PlyFormat::kAscii, PlyFormat::kBinaryLittleEndian, PlyFormat::kBinaryBigEndian}) {
+        try {
+            SerializePly(lists, format);
+            ADD_FAILURE() << "300-item list written with a uchar count";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("row 0: list length 300 does not fit in uchar"), std::string::npos)
+                << e.what();
+        }
+    }
 }
 
 }  // namespace
