@@ -1,6 +1,9 @@
 add_library(gh_splat STATIC
   camera.cpp
   rasterize.cpp
+  project.cpp
+  binning.cpp
+  tiles.cpp
   sh.cpp
   gsrender.cpp
 )

@@ -2,7 +2,9 @@
 // (float in production, double for finite-difference gradient checks); both are instantiated in rasterize.cpp.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "splat/camera.h"
@@ -11,7 +13,80 @@
 namespace gh::splat::internal {
 
 constexpr int kTileSize = 16;
-constexpr int kLanes = 8;  // pixels per SIMD row chunk; a tile row is two chunks
+constexpr int kLanes = 8;  // pixels per row chunk of the scalar (double) tile loops
+
+constexpr double kLowPass = 0.3;            // added to the 2D covariance diagonal
+constexpr double kMinAlpha = 1.0 / 255.0;   // contributions below are skipped
+constexpr double kMaxAlpha = 0.99;
+constexpr double kMinTransmittance = 1e-4;  // early stop
+constexpr double kFovClamp = 1.3;           // Jacobian evaluated at |x/z| ≤ 1.3·tan(fov/2)
+constexpr double kMinCompensation = 0.005;  // antialiased ρ lower bound
+
+// exp for x ≤ 0, vectorisable (no libm call): Cody–Waite reduction by ln 2 and a degree-7 polynomial (Cephes
+// expf coefficients); relative error ≈ 1e-7 on [−87, 0], the range compositing needs.
+inline float ExpNonPositive(float x) {
+    x = x < -87.f ? -87.f : x;
+    x = x < 0.f ? x : 0.f;
+    const float magic = 12582912.f;  // 1.5·2²³: adding and subtracting rounds to the nearest integer
+    const float n = (x * 1.44269504088896341f + magic) - magic;
+    float r = x - n * 0.693359375f;
+    r = r - n * -2.12194440e-4f;
+    float p = 1.9875691500e-4f;
+    p = p * r + 1.3981999507e-3f;
+    p = p * r + 8.3334519073e-3f;
+    p = p * r + 4.1665795894e-2f;
+    p = p * r + 1.6666665459e-1f;
+    p = p * r + 5.0000001201e-1f;
+    p = p * r * r + r + 1.f;
+    const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
+    float scale;
+    std::memcpy(&scale, &bits, sizeof(scale));
+    return p * scale;
+}
+inline double ExpNonPositive(double x) { return std::exp(x > 0.0 ? 0.0 : x); }
+
+template <typename S>
+inline bool AllFinite(const S* values, int count) {
+    for (int i = 0; i < count; ++i) {
+        if (!std::isfinite(values[i])) return false;
+    }
+    return true;
+}
+
+template <typename S>
+struct CameraS {
+    S rot[9];  // world-to-camera rotation, row-major
+    S trans[3];
+    S center[3];
+    S fx, fy, cx, cy;
+    S lim_x, lim_y;  // clamp of x/z and y/z for the Jacobian
+    int width, height;
+};
+
+
+// Every intermediate of one Gaussian's preprocessing; the backward pass recomputes it with the same code.
+template <typename S>
+struct Projection {
+    S p[3];           // view-space mean
+    S qn[4];          // normalised quaternion
+    S qnorm;
+    S scale[3];
+    S rq[9];          // R(q)
+    S mq[9];          // R(q)·diag(s)
+    S cov3[9];        // world-space 3D covariance
+    S rx, ry;         // clamped x/z, y/z
+    bool clamp_x, clamp_y;
+    S jw[6];          // J·W (2×3), W the camera rotation
+    S cov2[3];        // 2D covariance before the low-pass (A, B, C)
+    S det_dilated;
+    S ratio;          // det Σ / det(Σ + 0.3 I)
+    bool rho_clamped;
+    S rho;
+    S opacity;        // sigmoid(logit)
+    S dir[3];         // unit view direction (camera centre → mean)
+    S dir_len;
+    S sh_out[3];      // SH before the +0.5 and clamp
+};
 
 // GaussianView with a scalar type of choice.
 template <typename S>
@@ -79,6 +154,43 @@ struct StateT {
     std::vector<S> depth_expected;          // H×W
     std::vector<int32_t> last;              // H×W: contributors end (index into the tile's list + 1)
 };
+
+// ---- Stages (each in its own file) ----
+
+// project.cpp: the camera in the kernels' scalar type; one Gaussian's projection (returns kVisible / kCulled /
+// kInvalid, fills `proj` and `splat` as far as it got; `tight_box` = false keeps the square 3σ box, a superset
+// of the tight one, for the backward pass); every Gaussian's (parallel); the transpose of Project.
+template <typename S>
+CameraS<S> ConvertCamera(const Camera& camera);
+template <typename S>
+uint8_t Project(const GaussiansT<S>& g, int64_t i, const CameraS<S>& cam, int degree, bool antialiased,
+                S near_plane, Projection<S>* proj, Splat<S>* splat, bool tight_box = true);
+template <typename S>
+void Preprocess(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options, int degree,
+                StateT<S>* st);
+template <typename S>
+void BackwardGaussian(const GaussiansT<S>& g, int64_t i, const CameraS<S>& cam, int degree, bool antialiased,
+                      const Projection<S>& w, const Splat<S>& s, const S* g2d, GradsT<S>* grads);
+
+// binning.cpp: visible Gaussians in depth order, then into tiles (tile-major, depth order within a tile).
+template <typename S>
+void BinTiles(StateT<S>* st);
+
+// tiles.cpp: front-to-back compositing of one tile; back-to-front per-pair partial derivatives of one tile.
+// Per (tile, Gaussian) pair partial derivatives w.r.t. the splat's 2D quantities:
+enum PairGrad { kGu, kGv, kGa, kGb, kGc, kGo, kGr, kGg, kGbl, kGz, kPairGrads };
+template <typename S>
+void ForwardTile(int tile, const S background[3], bool write_state, StateT<S>* st, ImagesT<S>* out);
+template <typename S>
+void BackwardTile(int tile, const S background[3], const StateT<S>& st, const GradImagesT<S>& grad_out,
+                  S* pair_grads);
+// The float specialisations pick the SSE2 or AVX2/FMA kernels at run time.
+template <>
+void ForwardTile<float>(int tile, const float background[3], bool write_state, StateT<float>* st,
+                        ImagesT<float>* out);
+template <>
+void BackwardTile<float>(int tile, const float background[3], const StateT<float>& st,
+                         const GradImagesT<float>& grad_out, float* pair_grads);
 
 template <typename S>
 void RenderT(const GaussiansT<S>& gaussians, const Camera& camera, const RenderOptions& options,
