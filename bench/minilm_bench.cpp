@@ -1,5 +1,8 @@
 // all-MiniLM-L6-v2 encoding time per sentence on one core: a short prompt (7 tokens) and a long text
 // truncated to the model's 256 tokens. Tokenisation is included (it is a few microseconds of the total).
+// BM_MiniLmEncode* run the kernels the CPU picks by default (label: the ISA); BM_MiniLmIsa*/<isa> run each
+// kernel build in the same process, for side-by-side comparisons (run with
+// --benchmark_enable_random_interleaving=true on a loaded machine).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -30,6 +33,7 @@ void BM_MiniLmEncode(benchmark::State& state) {
     const auto& enc = Encoder();
     for (auto _ : state) benchmark::DoNotOptimize(enc.Encode(text).data());
     state.counters["tokens"] = static_cast<double>(enc.tokenizer().Encode(text).size());
+    state.SetLabel(gh::text::MiniLmIsa());
 }
 BENCHMARK(BM_MiniLmEncode)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
@@ -40,8 +44,34 @@ void BM_MiniLmEncodeBatch(benchmark::State& state) {
     const auto& enc = Encoder();
     for (auto _ : state) benchmark::DoNotOptimize(enc.EncodeBatch(texts).data());
     state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(texts.size()));  // sentences/s
+    state.SetLabel(gh::text::MiniLmIsa());
 }
 BENCHMARK(BM_MiniLmEncodeBatch)->Unit(benchmark::kMillisecond);
+
+// The same three cases on one named kernel build (Arg 0: short prompt, 1: long text, 2: batch of 32 short
+// prompts); skipped where the CPU lacks the ISA. The process-wide choice is restored afterwards.
+void BM_MiniLmIsa(benchmark::State& state, const char* isa) {
+    tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+    const auto& enc = Encoder();
+    const std::string before = gh::text::MiniLmIsa();
+    try {
+        gh::text::SetMiniLmIsa(isa);
+    } catch (const std::exception& e) {
+        state.SkipWithError(e.what());
+        return;
+    }
+    if (state.range(0) == 2) {
+        const std::vector<std::string> texts(32, Text(0));
+        for (auto _ : state) benchmark::DoNotOptimize(enc.EncodeBatch(texts).data());
+    } else {
+        const std::string text = Text(state.range(0));
+        for (auto _ : state) benchmark::DoNotOptimize(enc.Encode(text).data());
+    }
+    gh::text::SetMiniLmIsa(before);
+}
+BENCHMARK_CAPTURE(BM_MiniLmIsa, generic, "generic")->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MiniLmIsa, avx2, "avx2")->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MiniLmIsa, avx512, "avx512")->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
 void BM_WordPieceTokenize(benchmark::State& state) {
     const std::string text = Text(state.range(0));

@@ -26,6 +26,16 @@ namespace gh::text {
 // GH_MINILM_DIR".
 std::string ResolveMiniLmDir(const std::string& explicit_dir);
 
+// The instruction set the encoder's kernels run with, process-wide: "avx512", "avx2" (with FMA) or
+// "generic" (the project's default flags: SSE2 on x86-64). Default: the best this CPU runs, capped by
+// $GH_MINILM_ISA=generic|avx2|avx512 when set (a cap above what the CPU has changes nothing; the tests run
+// the baseline this way). Results agree across ISAs to float rounding (~1e-6), not bit for bit. Throws Error
+// for any other value of $GH_MINILM_ISA.
+std::string MiniLmIsa();
+// Switches the kernels for every encoder (benchmarks, tests). Throws Error for an unknown name or an ISA this
+// CPU lacks.
+void SetMiniLmIsa(const std::string& isa);
+
 class MiniLmEncoder {
   public:
     static constexpr int kDim = 384;
@@ -70,7 +80,6 @@ class MiniLmEncoder {
         LayerNorm out_norm;
     };
 
-    static void ApplyLayerNorm(const LayerNorm& norm, RowMatrix& x);
     // Unit-length embeddings (one row per sequence) of token-id sequences run as one packed pass.
     Eigen::MatrixXf Forward(const std::vector<std::vector<int32_t>>& seqs) const;
 

@@ -12,6 +12,7 @@
 #include "io/error.h"
 #include "io/file.h"
 #include "io/npz.h"
+#include "text/minilm_kernels.h"
 
 namespace gh::text {
 namespace {
@@ -98,8 +99,8 @@ TEST(MiniLm, MatchesSentenceTransformersGolden) {
         EXPECT_LE(max_abs, 1e-4) << "batched sentence " << i;
         worst_abs = std::max(worst_abs, max_abs);
     }
-    std::printf("MiniLM golden: %zu sentences, max cosine deficit %.3g, max abs difference %.3g\n",
-                sentences.size(), worst_deficit, worst_abs);
+    std::printf("MiniLM golden (%s kernels): %zu sentences, max cosine deficit %.3g, max abs diff %.3g\n",
+                MiniLmIsa().c_str(), sentences.size(), worst_deficit, worst_abs);
     RecordProperty("max_cosine_deficit", std::to_string(worst_deficit));
     RecordProperty("max_abs_diff", std::to_string(worst_abs));
 }
@@ -142,6 +143,67 @@ TEST(MiniLm, RejectsBadTokenIds) {
     EXPECT_THROW(enc->EncodeIds({101, 40000, 102}), Error);
     EXPECT_THROW(enc->EncodeIds(std::vector<int32_t>(513, 101)), Error);
     EXPECT_EQ(enc->EncodeIds(std::vector<int32_t>(512, 1037)).size(), MiniLmEncoder::kDim);
+}
+
+// Every kernel build this CPU runs gives the same embeddings as the baseline, up to float rounding, for a
+// short prompt, a 256-token text and a packed batch.
+TEST(MiniLm, KernelBuildsAgree) {
+    const MiniLmEncoder* enc = Encoder();
+    if (!enc) return;
+    std::string long_text;
+    for (int i = 0; i < 40; ++i) long_text += "the person lifts the left arm and then kneels down slowly. ";
+    const std::vector<std::string> texts = {"a person raises both arms", long_text, "do nothing"};
+    const std::string before = MiniLmIsa();
+    SetMiniLmIsa("generic");
+    const Eigen::MatrixXf want = enc->EncodeBatch(texts);
+    const Eigen::VectorXf want_long = enc->Encode(long_text);
+    for (const char* isa : {"avx2", "avx512"}) {
+        if (!kernels::Find(isa)) continue;
+        SetMiniLmIsa(isa);
+        EXPECT_EQ(MiniLmIsa(), isa);
+        EXPECT_LE((enc->EncodeBatch(texts) - want).cwiseAbs().maxCoeff(), 2e-6f) << isa;
+        EXPECT_LE((enc->Encode(long_text) - want_long).cwiseAbs().maxCoeff(), 2e-6f) << isa;
+    }
+    SetMiniLmIsa(before);
+    EXPECT_EQ(MiniLmIsa(), before);
+}
+
+TEST(MiniLm, SetIsaRejectsUnknownNames) {
+    const std::string before = MiniLmIsa();
+    EXPECT_THROW(SetMiniLmIsa("sse9"), Error);
+    EXPECT_THROW(SetMiniLmIsa(""), Error);
+    EXPECT_EQ(MiniLmIsa(), before);
+    EXPECT_NE(kernels::Find("generic"), nullptr);
+    EXPECT_EQ(kernels::Find("neon"), nullptr);
+}
+
+// The vectorised exact-erf GELU of each kernel build against double-precision erf, over the range BERT's
+// activations span and beyond, with an odd count so the vector tail is exercised.
+TEST(MiniLmKernels, GeluMatchesErf) {
+    std::vector<float> xs;
+    for (float x = -16.0f; x <= 16.0f; x += 0.00390625f * 3.0f) xs.push_back(x);
+    xs.push_back(0.0f);
+    xs.push_back(1e-20f);
+    xs.push_back(-1e-20f);
+    if (xs.size() % 2 == 0) xs.push_back(0.5f);
+    for (const char* isa : {"generic", "avx2", "avx512"}) {
+        const kernels::Table* k = kernels::Find(isa);
+        if (!k) continue;
+        std::vector<float> got = xs;
+        k->gelu(got.data(), static_cast<int64_t>(got.size()));
+        double worst_rel = 0, worst_abs = 0;
+        for (size_t i = 0; i < xs.size(); ++i) {
+            const double x = xs[i], want = 0.5 * x * (1.0 + std::erf(x / std::sqrt(2.0)));
+            const double err = std::abs(got[i] - want);
+            worst_abs = std::max(worst_abs, err);
+            if (x > -5.0) worst_rel = std::max(worst_rel, err / std::max(std::abs(want), 1e-30));
+        }
+        // Relative to the value where it matters (x > −5, |GELU| > 1.4e-6); far left only absolute.
+        EXPECT_LE(worst_rel, 2e-6) << isa;
+        EXPECT_LE(worst_abs, 1e-6) << isa;
+        std::printf("GELU %s: max relative error %.3g (x > -5), max abs error %.3g\n", isa, worst_rel,
+                    worst_abs);
+    }
 }
 
 TEST(MiniLmResolve, ExplicitDirMustHoldTheWeights) {

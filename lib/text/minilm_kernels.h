@@ -1,0 +1,52 @@
+// The MiniLM encoder's dense work (one BERT layer, LayerNorm, GELU) behind raw float pointers, compiled once
+// per vector ISA (generic, AVX2+FMA, AVX-512) and chosen at run time. Why: Eigen without -mavx2 runs SSE2
+// code, 4× fewer flops per cycle than AVX2+FMA, and a per-library -march would change Eigen's struct layouts
+// between the project's libraries (docs/splat.md). Each vector ISA's translation unit renames Eigen's
+// namespace, so its instantiations never replace the generic ones at link time; no Eigen object crosses this
+// interface. Matrices are row-major, weights as torch.nn.Linear stores them (out × in).
+#pragma once
+
+#include <cstdint>
+
+namespace gh::text::kernels {
+
+constexpr int kDim = 384;
+constexpr int kHeads = 12;
+constexpr int kHeadDim = kDim / kHeads;
+constexpr int kIntermediate = 1536;
+
+struct LayerWeights {
+    const float* qkv_w;  // (3·kDim) × kDim: query, key, value stacked
+    const float* qkv_b;  // 3·kDim
+    const float* out_w;  // kDim × kDim
+    const float* out_b;
+    const float* attn_gamma;  // LayerNorm after attention
+    const float* attn_beta;
+    const float* inter_w;  // kIntermediate × kDim
+    const float* inter_b;
+    const float* ffn_out_w;  // kDim × kIntermediate
+    const float* ffn_out_b;
+    const float* out_gamma;  // LayerNorm after the feed-forward
+    const float* out_beta;
+};
+
+struct Table {
+    const char* isa;
+    // x (rows × kDim) ← LayerNorm(x)·gamma + beta per row (eps 1e-12).
+    void (*layer_norm)(const float* gamma, const float* beta, int64_t rows, float* x);
+    // One BERT encoder layer in place on x (offsets[num_seqs] × kDim): sequence s is rows
+    // offsets[s] … offsets[s+1]−1 and attends only to its own rows.
+    void (*encoder_layer)(const LayerWeights& w, const int64_t* offsets, int64_t num_seqs, float* x);
+    // x[i] ← ½x(1 + erf(x/√2)) for n values (the exact-erf GELU; relative error ≤ 2e-6 for x > −5,
+    // absolute ≤ 4e-7).
+    void (*gelu)(float* x, int64_t n);
+};
+
+const Table& Generic();
+const Table& Avx2();    // only call where the CPU has AVX2 and FMA
+const Table& Avx512();  // only call where the CPU has AVX-512F
+// The table for "generic", "avx2" or "avx512" when this CPU runs it; nullptr otherwise (unknown name too).
+// MiniLmIsa() / SetMiniLmIsa() (text/minilm.h) choose among them.
+const Table* Find(const char* isa);
+
+}  // namespace gh::text::kernels

@@ -1,0 +1,194 @@
+// One ISA's MiniLM kernels; included by minilm_kernels_{generic,avx2,avx512}.cpp with GH_MINILM_TABLE and
+// GH_MINILM_ISA_NAME set and, for the vector ISAs, GH_MINILM_EIGEN_NS: Eigen's namespace is renamed for the
+// whole translation unit, so every Eigen template and inline function it instantiates is a symbol of its own
+// (otherwise the linker would keep one copy of each for the whole program — SSE2 code here, or AVX code in
+// the generic libraries). This file must be the first to include Eigen in its translation unit.
+#ifdef GH_MINILM_EIGEN_NS
+#ifdef EIGEN_CORE_H
+#error "minilm_kernels.inc must include Eigen first in its translation unit"
+#endif
+#define Eigen GH_MINILM_EIGEN_NS
+#endif
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include "text/minilm_kernels.h"
+
+namespace gh::text::kernels {
+namespace {
+
+using Index = Eigen::Index;
+using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using RowMap = Eigen::Map<RowMatrix>;
+using ConstRowMap = Eigen::Map<const RowMatrix>;
+using StridedMap = Eigen::Map<RowMatrix, 0, Eigen::OuterStride<>>;
+using ConstStridedMap = Eigen::Map<const RowMatrix, 0, Eigen::OuterStride<>>;
+using ConstRowVectorMap = Eigen::Map<const Eigen::RowVectorXf>;
+
+constexpr float kLayerNormEps = 1e-12f;
+
+// The element-wise maths (exp, GELU) on GCC vectors as wide as the ISA's registers; the compiler emits SSE2,
+// AVX2 or AVX-512 instructions for the same source.
+#if defined(__AVX512F__)
+constexpr int kLanes = 16;
+#elif defined(__AVX__)
+constexpr int kLanes = 8;
+#else
+constexpr int kLanes = 4;
+#endif
+typedef float VF __attribute__((vector_size(kLanes * 4)));
+typedef int32_t VI __attribute__((vector_size(kLanes * 4)));
+
+inline VF Broadcast(float s) { return VF{} + s; }
+inline VF Load(const float* p) {
+    VF v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+inline void Store(float* p, VF v) { std::memcpy(p, &v, sizeof v); }
+inline VF Select(VI mask, VF a, VF b) { return mask ? a : b; }
+
+// e^x, relative error ≲ 2e-7 for −87 ≤ x ≤ 88 (inputs are clamped to that range, so e^x never overflows
+// and very negative x give ≈ 1.6e-38 instead of 0). Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ½ln 2, the
+// degree-7 Taylor polynomial of e^r (truncation ≤ 5e-9), and 2^n built in the exponent bits.
+inline VF Exp(VF x) {
+    x = Select(x < Broadcast(-87.0f), Broadcast(-87.0f), x);
+    x = Select(x > Broadcast(88.0f), Broadcast(88.0f), x);
+    const VF magic = Broadcast(12582912.0f);  // 1.5·2^23: adding and subtracting it rounds to an integer
+    const VF n = (x * 1.44269504088896341f + magic) - magic;
+    const VF r = (x - n * 0.693145751953125f) - n * 1.428606765330187e-6f;  // ln 2 in two parts
+    VF p = Broadcast(1.0f / 5040.0f);
+    p = p * r + 1.0f / 720.0f;
+    p = p * r + 1.0f / 120.0f;
+    p = p * r + 1.0f / 24.0f;
+    p = p * r + 1.0f / 6.0f;
+    p = p * r + 0.5f;
+    p = p * r + 1.0f;
+    p = p * r + 1.0f;
+    const VI bits = (__builtin_convertvector(n, VI) + 127) << 23;
+    VF scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+}
+
+// GELU(x) = ½x(1 + erf(x/√2)). With z = |x|/√2, 1 + erf(x/√2) is 2 − erfc(z) for x ≥ 0 and erfc(z) for
+// x < 0; erfc is the Chebyshev fit of Numerical Recipes' erfcc (fractional error < 1.2e-7 for all z ≥ 0).
+// Computing the complement directly keeps the relative error small where the output is small (x ≪ 0).
+inline VF Gelu(VF x) {
+    const VF z = Select(x < Broadcast(0.0f), -x, x) * 0.70710678118654752f;
+    const VF t = 1.0f / (1.0f + 0.5f * z);
+    VF p = Broadcast(0.17087277f);
+    p = p * t - 0.82215223f;
+    p = p * t + 1.48851587f;
+    p = p * t - 1.13520398f;
+    p = p * t + 0.27886807f;
+    p = p * t - 0.18628806f;
+    p = p * t + 0.09678418f;
+    p = p * t + 0.37409196f;
+    p = p * t + 1.00002368f;
+    p = p * t - 1.26551223f;
+    const VF erfc = t * Exp(p - z * z);
+    return 0.5f * x * Select(x >= Broadcast(0.0f), 2.0f - erfc, erfc);
+}
+
+// x[i] ← f(x[i]) for n values, a vector at a time; the tail goes through a zero-padded vector.
+template <typename F>
+inline void Transform(float* x, int64_t n, F f) {
+    int64_t i = 0;
+    for (; i + kLanes <= n; i += kLanes) Store(x + i, f(Load(x + i)));
+    if (i < n) {
+        float buf[kLanes] = {};
+        const size_t bytes = static_cast<size_t>(n - i) * sizeof(float);
+        std::memcpy(buf, x + i, bytes);
+        Store(buf, f(Load(buf)));
+        std::memcpy(x + i, buf, bytes);
+    }
+}
+
+void GeluN(float* x, int64_t n) { Transform(x, n, [](VF v) { return Gelu(v); }); }
+
+// row ← softmax(row) for n ≥ 1 values.
+void SoftmaxRow(float* row, int64_t n) {
+    VF vmax = Broadcast(row[0]);
+    int64_t i = 0;
+    for (; i + kLanes <= n; i += kLanes) {
+        const VF v = Load(row + i);
+        vmax = Select(v > vmax, v, vmax);
+    }
+    float m = row[0];
+    for (int l = 0; l < kLanes; ++l) m = vmax[l] > m ? vmax[l] : m;
+    for (; i < n; ++i) m = row[i] > m ? row[i] : m;
+    Transform(row, n, [m](VF v) { return Exp(v - m); });
+    VF vsum = VF{};
+    for (i = 0; i + kLanes <= n; i += kLanes) vsum += Load(row + i);
+    float sum = 0.0f;
+    for (int l = 0; l < kLanes; ++l) sum += vsum[l];
+    for (; i < n; ++i) sum += row[i];
+    const float inv = 1.0f / sum;
+    Transform(row, n, [inv](VF v) { return v * inv; });
+}
+
+// y (rows × out) = x (rows × in) · wᵀ + b.
+void Dense(const float* x, Index rows, Index in, const float* w, const float* b, Index out, float* y) {
+    RowMap ym(y, rows, out);
+    ym.noalias() = ConstRowMap(x, rows, in) * ConstRowMap(w, out, in).transpose();
+    ym.rowwise() += ConstRowVectorMap(b, out);
+}
+
+// 12-head self-attention of one n-token sequence: qkv is n × (3·kDim) (query | key | value), ctx n × kDim.
+void Attention(const float* qkv, Index n, float* ctx, RowMatrix& scores) {
+    const float scale = 1.0f / std::sqrt(static_cast<float>(kHeadDim));
+    const Eigen::OuterStride<> qkv_stride(3 * kDim), ctx_stride(kDim);
+    for (int h = 0; h < kHeads; ++h) {
+        const ConstStridedMap q(qkv + h * kHeadDim, n, kHeadDim, qkv_stride);
+        const ConstStridedMap k(qkv + kDim + h * kHeadDim, n, kHeadDim, qkv_stride);
+        const ConstStridedMap v(qkv + 2 * kDim + h * kHeadDim, n, kHeadDim, qkv_stride);
+        scores.noalias() = (q * k.transpose()) * scale;
+        for (Index r = 0; r < n; ++r) SoftmaxRow(scores.row(r).data(), n);
+        StridedMap(ctx + h * kHeadDim, n, kHeadDim, ctx_stride).noalias() = scores * v;
+    }
+}
+
+void LayerNorm(const float* gamma, const float* beta, int64_t rows, float* x) {
+    RowMap xm(x, static_cast<Index>(rows), kDim);
+    const ConstRowVectorMap g(gamma, kDim), b(beta, kDim);
+    for (Index r = 0; r < xm.rows(); ++r) {
+        auto v = xm.row(r);
+        const float mean = v.mean();
+        v.array() -= mean;
+        const float var = v.squaredNorm() / static_cast<float>(kDim);
+        v *= 1.0f / std::sqrt(var + kLayerNormEps);
+        v = v.cwiseProduct(g) + b;
+    }
+}
+
+void EncoderLayer(const LayerWeights& w, const int64_t* offsets, int64_t num_seqs, float* x) {
+    const Index total = static_cast<Index>(offsets[num_seqs]);
+    RowMatrix qkv(total, 3 * kDim), ctx(total, kDim), h(total, kDim), ffn(total, kIntermediate), scores;
+    Dense(x, total, kDim, w.qkv_w, w.qkv_b, 3 * kDim, qkv.data());
+    for (int64_t s = 0; s < num_seqs; ++s) {
+        Attention(qkv.data() + offsets[s] * 3 * kDim, static_cast<Index>(offsets[s + 1] - offsets[s]),
+                  ctx.data() + offsets[s] * kDim, scores);
+    }
+    RowMap xm(x, total, kDim);
+    Dense(ctx.data(), total, kDim, w.out_w, w.out_b, kDim, h.data());
+    xm += h;
+    LayerNorm(w.attn_gamma, w.attn_beta, total, x);
+    // Feed-forward with the exact (erf) GELU that BERT's "gelu" activation means.
+    Dense(x, total, kDim, w.inter_w, w.inter_b, kIntermediate, ffn.data());
+    GeluN(ffn.data(), ffn.size());
+    Dense(ffn.data(), total, kIntermediate, w.ffn_out_w, w.ffn_out_b, kDim, h.data());
+    xm += h;
+    LayerNorm(w.out_gamma, w.out_beta, total, x);
+}
+
+}  // namespace
+
+const Table& GH_MINILM_TABLE() {
+    static const Table table{GH_MINILM_ISA_NAME, &LayerNorm, &EncoderLayer, &GeluN};
+    return table;
+}
+
+}  // namespace gh::text::kernels
