@@ -1,6 +1,10 @@
-// Float tile kernels on GCC/Clang vector extensions, GH_LANES floats per vector (included by rasterize.cpp
-// twice: 4 lanes for baseline SSE2, 8 lanes inside `#pragma GCC target("avx2,fma")`, picked at run time).
-// Same arithmetic as the generic scalar loops in rasterize.cpp, which serve the double instantiation.
+// Float tile kernels on GCC/Clang vector extensions, GH_LANES floats per vector (included by tiles.cpp twice:
+// 4 lanes for baseline SSE2, 8 lanes inside `#pragma GCC target("avx2,fma")`, picked at run time). Same
+// arithmetic as the generic scalar loops in tiles.cpp, which serve the double instantiation.
+//
+// A vector covers a block of 4×(GH_LANES/4) pixels (4×2 with AVX2, 4×1 with SSE2) rather than a row of
+// GH_LANES: body Gaussians are small (boxes of ~5×5 pixels at 512²), and square-ish blocks waste fewer lanes
+// on them than 8-pixel rows (measured: docs/benchmarks.md).
 // NOLINT(build/header_guard): meant for multiple inclusion.
 
 typedef float V8 __attribute__((vector_size(GH_LANES * 4)));
@@ -8,19 +12,31 @@ typedef int32_t I8 __attribute__((vector_size(GH_LANES * 4)));
 constexpr int kVec = GH_LANES;
 
 inline V8 Splat8(float x) { return V8{} + x; }
-
-// x < y ? x : y and x > y ? x : y as single min/max instructions (the same result for every input, NaN
-// included: minps/maxps return the second operand unless the comparison holds).
-#if GH_LANES == 8
-inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps256(x, y); }
-inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps256(x, y); }
-#else
-inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps(x, y); }
-inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps(x, y); }
-#endif
 inline I8 Splat8i(int32_t x) { return I8{} + x; }
 
-// ExpNonPositive on 8 lanes.
+// x < y ? x : y and x > y ? x : y as single min/max instructions on x86 (the same result for every input,
+// NaN included: minps/maxps return the second operand unless the comparison holds).
+#if defined(__x86_64__) && GH_LANES == 8
+inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps256(x, y); }
+inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps256(x, y); }
+#elif defined(__x86_64__)
+inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps(x, y); }
+inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps(x, y); }
+#else
+inline V8 Min8(V8 x, V8 y) { return x < y ? x : y; }
+inline V8 Max8(V8 x, V8 y) { return x > y ? x : y; }
+#endif
+
+// True when any lane is non-zero (an OR of the vector's 64-bit words: no horizontal lane loop).
+inline bool AnyLane(I8 v) {
+    uint64_t words[kVec / 2];
+    std::memcpy(words, &v, sizeof(v));
+    uint64_t any = 0;
+    for (int w = 0; w < kVec / 2; ++w) any |= words[w];
+    return any != 0;
+}
+
+// ExpNonPositive on a vector.
 inline V8 ExpNonPositive8(V8 x) {
     const V8 lo = Splat8(-87.f), zero = Splat8(0.f);
     x = Max8(lo, x);    // x < lo ? lo : x
@@ -40,16 +56,41 @@ inline V8 ExpNonPositive8(V8 x) {
     return p * (V8)bits;  // a bit cast between same-size vector types
 }
 
-inline float HorizontalSum(V8 v) {
-    float sum = 0;
-    for (int l = 0; l < kVec; ++l) sum += v[l];
-    return sum;
-}
+// Block geometry: kBlockW × kBlockH pixels per vector, lane l at (l % kBlockW, l / kBlockW).
+constexpr int kBlockW = 4;
+constexpr int kBlockH = kVec / kBlockW;
+constexpr int kBlocksX = kTileSize / kBlockW;
+constexpr int kBlocksY = kTileSize / kBlockH;
+constexpr int kTileBlocks = kBlocksX * kBlocksY;
+static_assert(kBlockH >= 1 && kTileSize % kBlockH == 0, "block height");
+
+// Pixel-centre coordinates and tile-local indices of every lane of the tile's block columns and block rows.
+struct TileLanes {
+    V8 px[kBlocksX], py[kBlocksY];  // pixel centres (x + 0.5, y + 0.5)
+    I8 lx[kBlocksX], ly[kBlocksY];  // tile-local pixel column / row
+    TileLanes(int x0, int y0) {
+        for (int l = 0; l < kVec; ++l) {
+            for (int bx = 0; bx < kBlocksX; ++bx) {
+                lx[bx][l] = bx * kBlockW + l % kBlockW;
+                px[bx][l] = float(x0 + lx[bx][l]) + 0.5f;
+            }
+            for (int by = 0; by < kBlocksY; ++by) {
+                ly[by][l] = by * kBlockH + l / kBlockW;
+                py[by][l] = float(y0 + ly[by][l]) + 0.5f;
+            }
+        }
+    }
+};
+
+// The Gaussian's exponent at a block, written once for the forward and the backward kernel: the two must
+// agree bit for bit on which pixels pass the α tests. c_dy2 = −½ c dy², b_dy = b dy (per block row).
+inline V8 Power(V8 dx, float a, V8 c_dy2, V8 b_dy) { return -0.5f * a * dx * dx + c_dy2 - b_dy * dx; }
 
 // Per-pair constants for the exact per-row extent of the ellipse q = dᵀ K d ≤ r2 (Splat::r2): in row dy the
 // pixels with q ≤ r2 have dx ∈ (−b dy ± √(a r2 − det dy²))/a. Computed in double from the float conic; r2
 // carries the margin for the kernels' float rounding and ±1e-3 px covers this computation's own, so a pixel
-// outside the range has α < 1/255 in the kernels too and skipping it changes nothing.
+// outside the range has α < 1/255 in the kernels too and skipping it changes nothing. Only worth its square
+// roots for boxes wider than two blocks (small boxes are evaluated whole).
 struct RowExtent {
     bool bounded;
     double ar2, det, inv_a, nb_a, base;
@@ -62,45 +103,71 @@ struct RowExtent {
         nb_a = -b * inv_a;
         base = static_cast<double>(s.u) - x0 - 0.5;  // local x of the pixel whose centre is at dx = 0
     }
-    // Narrows [*rx0, *rx1] (tile-local x) to row dy; false when the row is empty.
-    inline bool Row(float dy, int* rx0, int* rx1) const {
-        if (!bounded) return true;
+    // Widens [*lo, *hi] (tile-local x) by row dy's range within [lx0, lx1].
+    inline void AddRow(float dy, int lx0, int lx1, int* lo, int* hi) const {
         const double d = dy;
         const double disc = ar2 - det * d * d;
-        if (disc < 0) return false;
+        if (disc < 0) return;
         const double h = std::sqrt(disc) * inv_a * (1 + 1e-5) + 1e-3, xc = base + nb_a * d;
-        const double lo = std::ceil(std::max(xc - h, -1.0)), hi = std::floor(std::min(xc + h, double(kTileSize)));
-        *rx0 = std::max(*rx0, static_cast<int>(lo));
-        *rx1 = std::min(*rx1, static_cast<int>(hi));
-        return *rx0 <= *rx1;
+        const int r0 = std::max(lx0, static_cast<int>(std::ceil(std::max(xc - h, -1.0))));
+        const int r1 = std::min(lx1, static_cast<int>(std::floor(std::min(xc + h, double(kTileSize)))));
+        if (r0 > r1) return;
+        *lo = std::min(*lo, r0);
+        *hi = std::max(*hi, r1);
     }
 };
 
-constexpr int kChunksPerRow = kTileSize / kVec;
-constexpr int kTileChunks = kTileSize * kChunksPerRow;
+// The pair's box ∩ tile in tile-local pixels and in blocks.
+struct PairBox {
+    int lx0, lx1, ly0, ly1, bx0, bx1, by0, by1;
+    PairBox(const Splat<float>& s, int x0, int y0) {
+        lx0 = std::max(s.box[0] - x0, 0);
+        lx1 = std::min(s.box[2] - x0, kTileSize - 1);
+        ly0 = std::max(s.box[1] - y0, 0);
+        ly1 = std::min(s.box[3] - y0, kTileSize - 1);
+        bx0 = lx0 / kBlockW;
+        bx1 = lx1 / kBlockW;
+        by0 = ly0 / kBlockH;
+        by1 = ly1 / kBlockH;
+    }
+};
+
+// Narrows the block columns [*b0, *b1] of block row `by` to the ellipse's rows; false when all are empty.
+inline bool BlockRowColumns(const RowExtent& extent, const PairBox& box, const TileLanes& lanes, int by, float v,
+                            int* b0, int* b1) {
+    *b0 = box.bx0;
+    *b1 = box.bx1;
+    if (box.bx1 - box.bx0 < 2 || !extent.bounded) return true;
+    int lo = kTileSize, hi = -1;
+    for (int r = 0; r < kBlockH; ++r) {
+        const int ly = by * kBlockH + r;
+        if (ly < box.ly0 || ly > box.ly1) continue;
+        extent.AddRow(lanes.py[by][r * kBlockW] - v, box.lx0, box.lx1, &lo, &hi);
+    }
+    if (lo > hi) return false;
+    *b0 = lo / kBlockW;
+    *b1 = hi / kBlockW;
+    return true;
+}
 
 void ForwardTileF(int tile, const float background[3], bool write_state, StateT<float>* st, ImagesT<float>* out) {
     const int tx = tile % st->tiles_x, ty = tile / st->tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int tw = std::min(kTileSize, st->width - x0), th = std::min(kTileSize, st->height - y0);
-    V8 trans[kTileChunks], cr[kTileChunks], cg[kTileChunks], cb[kTileChunks], dep[kTileChunks], wsum[kTileChunks];
-    I8 live[kTileChunks], last[kTileChunks];
-    V8 lane_x[kChunksPerRow];
-    I8 lane_i[kChunksPerRow];
-    for (int k = 0; k < kChunksPerRow; ++k) {
-        for (int l = 0; l < kVec; ++l) {
-            lane_x[k][l] = float(x0 + k * kVec + l) + 0.5f;
-            lane_i[k][l] = k * kVec + l;
-        }
-    }
+    V8 trans[kTileBlocks], cr[kTileBlocks], cg[kTileBlocks], cb[kTileBlocks], dep[kTileBlocks], wsum[kTileBlocks];
+    I8 live[kTileBlocks], last[kTileBlocks];
+    const TileLanes lanes(x0, y0);
     int live_count = 0;
-    for (int k = 0; k < kTileChunks; ++k) {
-        trans[k] = Splat8(1.f);
-        cr[k] = cg[k] = cb[k] = dep[k] = wsum[k] = Splat8(0.f);
-        last[k] = Splat8i(0);
-        const int y = k / kChunksPerRow;
-        live[k] = (lane_i[k % kChunksPerRow] < tw) & Splat8i(y < th ? -1 : 0);
-        for (int l = 0; l < kVec; ++l) live_count += live[k][l] != 0;
+    const I8 vtw = Splat8i(tw), vth = Splat8i(th);
+    for (int by = 0; by < kBlocksY; ++by) {
+        for (int bx = 0; bx < kBlocksX; ++bx) {
+            const int k = by * kBlocksX + bx;
+            trans[k] = Splat8(1.f);
+            cr[k] = cg[k] = cb[k] = dep[k] = wsum[k] = Splat8(0.f);
+            last[k] = Splat8i(0);
+            live[k] = (lanes.lx[bx] < vtw) & (lanes.ly[by] < vth);
+            for (int l = 0; l < kVec; ++l) live_count += live[k][l] != 0;
+        }
     }
     const int64_t begin = st->tile_offsets[tile], end = st->tile_offsets[tile + 1];
     const V8 min_alpha = Splat8(float(kMinAlpha)), max_alpha = Splat8(float(kMaxAlpha));
@@ -110,27 +177,27 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
     for (int64_t e = begin; e < end && live_count > 0; ++e) {
         if (e + 4 < end) __builtin_prefetch(sorted + entries[e + 4]);
         const Splat<float>& s = sorted[entries[e]];
-        const int lx0 = std::max(s.box[0] - x0, 0), lx1 = std::min(s.box[2] - x0, kTileSize - 1);
-        const int ly0 = std::max(s.box[1] - y0, 0), ly1 = std::min(s.box[3] - y0, kTileSize - 1);
+        const PairBox box(s, x0, y0);
         const RowExtent extent(s, x0);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin + 1));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;
+        const I8 vx0 = Splat8i(box.lx0), vx1 = Splat8i(box.lx1), vy0 = Splat8i(box.ly0), vy1 = Splat8i(box.ly1);
         I8 stopped = Splat8i(0);
-        for (int y = ly0; y <= ly1; ++y) {
-            const float dy = float(y0 + y) + 0.5f - v;
-            int rx0 = lx0, rx1 = lx1;
-            if (!extent.Row(dy, &rx0, &rx1)) continue;
-            const float c_dy2 = -0.5f * c * dy * dy;
-            const I8 vx0 = Splat8i(rx0), vx1 = Splat8i(rx1);
-            for (int chunk = rx0 / kVec; chunk <= rx1 / kVec; ++chunk) {
-                const int k = y * kChunksPerRow + chunk;
-                const V8 dx = lane_x[chunk] - u;
-                const V8 power = -0.5f * a * dx * dx + c_dy2 - b * dx * dy;
+        for (int by = box.by0; by <= box.by1; ++by) {
+            int b0, b1;
+            if (!BlockRowColumns(extent, box, lanes, by, v, &b0, &b1)) continue;
+            const V8 dy = lanes.py[by] - v;
+            const V8 c_dy2 = -0.5f * c * dy * dy, b_dy = b * dy;
+            const I8 in_rows = (lanes.ly[by] >= vy0) & (lanes.ly[by] <= vy1);
+            for (int bx = b0; bx <= b1; ++bx) {
+                const int k = by * kBlocksX + bx;
+                const V8 dx = lanes.px[bx] - u;
+                const V8 power = Power(dx, a, c_dy2, b_dy);
                 const V8 g = o * ExpNonPositive8(power);
                 const V8 alpha = Min8(g, max_alpha);
-                const I8 in_row = (lane_i[chunk] >= vx0) & (lane_i[chunk] <= vx1);
-                const I8 ok = in_row & live[k] & (power <= zero) & (alpha >= min_alpha);
+                const I8 in_box = in_rows & (lanes.lx[bx] >= vx0) & (lanes.lx[bx] <= vx1);
+                const I8 ok = in_box & live[k] & (power <= zero) & (alpha >= min_alpha);
                 const V8 t = trans[k];
                 const V8 next_t = t * (one - alpha);
                 const I8 stop = ok & (next_t < min_t);
@@ -144,54 +211,94 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
                 trans[k] = use ? next_t : t;
                 last[k] = use ? index : last[k];
                 live[k] &= ~stop;
-                stopped -= stop;
+                stopped |= stop;
             }
         }
-        for (int l = 0; l < kVec; ++l) live_count -= stopped[l];
-    }
-    // Write-out, a chunk of kVec pixels at a time (rgb interleaved through a small buffer).
-    const V8 bg_r = Splat8(background[0]), bg_g = Splat8(background[1]), bg_b = Splat8(background[2]);
-    for (int y = 0; y < th; ++y) {
-        for (int chunk = 0; chunk * kVec < tw; ++chunk) {
-            const int k = y * kChunksPerRow + chunk;
-            const int n = std::min(kVec, tw - chunk * kVec);
-            const size_t pix = static_cast<size_t>(y0 + y) * st->width + (x0 + chunk * kVec);
-            const V8 t = trans[k];
-            const V8 r = cr[k] + t * bg_r, g = cg[k] + t * bg_g, b = cb[k] + t * bg_b;
-            const V8 alpha = one - t;
-            const V8 ed = wsum[k] > zero ? dep[k] / wsum[k] : zero;
-            float rgb[3 * kVec];
-            for (int l = 0; l < kVec; ++l) {
-                rgb[3 * l + 0] = r[l];
-                rgb[3 * l + 1] = g[l];
-                rgb[3 * l + 2] = b[l];
+        if (AnyLane(stopped)) {  // rare: recount (each pixel stops once)
+            live_count = 0;
+            for (int k = 0; k < kTileBlocks; ++k) {
+                for (int l = 0; l < kVec; ++l) live_count += live[k][l] != 0;
             }
-            if (n == kVec) {  // constant sizes: plain vector stores (a variable-size memcpy becomes rep movs)
+        }
+    }
+    // Write-out, one block row of pixels (kBlockW) at a time (rgb interleaved through a small buffer).
+    const V8 bg_r = Splat8(background[0]), bg_g = Splat8(background[1]), bg_b = Splat8(background[2]);
+    for (int k = 0; k < kTileBlocks; ++k) {
+        const int bx = k % kBlocksX, by = k / kBlocksX;
+        const V8 t = trans[k];
+        const V8 r = cr[k] + t * bg_r, g = cg[k] + t * bg_g, bl = cb[k] + t * bg_b;
+        const V8 alpha = one - t;
+        const V8 ed = wsum[k] > zero ? dep[k] / wsum[k] : zero;
+        for (int row = 0; row < kBlockH; ++row) {
+            const int y = by * kBlockH + row, xl = bx * kBlockW;
+            if (y >= th || xl >= tw) continue;
+            const int n = std::min(kBlockW, tw - xl);
+            const int l0 = row * kBlockW;
+            const size_t pix = static_cast<size_t>(y0 + y) * st->width + (x0 + xl);
+            float rgb[3 * kBlockW];
+            for (int l = 0; l < kBlockW; ++l) {
+                rgb[3 * l + 0] = r[l0 + l];
+                rgb[3 * l + 1] = g[l0 + l];
+                rgb[3 * l + 2] = bl[l0 + l];
+            }
+            float a4[kBlockW], d4[kBlockW], e4[kBlockW], t4[kBlockW], w4[kBlockW];
+            int32_t i4[kBlockW];
+            for (int l = 0; l < kBlockW; ++l) {
+                a4[l] = alpha[l0 + l];
+                d4[l] = dep[k][l0 + l];
+                e4[l] = ed[l0 + l];
+                t4[l] = t[l0 + l];
+                w4[l] = wsum[k][l0 + l];
+                i4[l] = last[k][l0 + l];
+            }
+            if (n == kBlockW) {  // constant sizes: plain vector stores
                 std::memcpy(out->rgb.data() + pix * 3, rgb, sizeof(rgb));
-                std::memcpy(out->alpha.data() + pix, &alpha, sizeof(V8));
-                std::memcpy(out->depth.data() + pix, &dep[k], sizeof(V8));
-                std::memcpy(out->depth_expected.data() + pix, &ed, sizeof(V8));
+                std::memcpy(out->alpha.data() + pix, a4, sizeof(a4));
+                std::memcpy(out->depth.data() + pix, d4, sizeof(d4));
+                std::memcpy(out->depth_expected.data() + pix, e4, sizeof(e4));
                 if (write_state) {
-                    std::memcpy(st->final_t.data() + pix, &t, sizeof(V8));
-                    std::memcpy(st->weight_sum.data() + pix, &wsum[k], sizeof(V8));
-                    std::memcpy(st->depth_expected.data() + pix, &ed, sizeof(V8));
-                    std::memcpy(st->last.data() + pix, &last[k], sizeof(I8));
+                    std::memcpy(st->final_t.data() + pix, t4, sizeof(t4));
+                    std::memcpy(st->weight_sum.data() + pix, w4, sizeof(w4));
+                    std::memcpy(st->depth_expected.data() + pix, e4, sizeof(e4));
+                    std::memcpy(st->last.data() + pix, i4, sizeof(i4));
                 }
                 continue;
             }
             for (int l = 0; l < n; ++l) {
                 for (int ch = 0; ch < 3; ++ch) out->rgb[(pix + l) * 3 + ch] = rgb[3 * l + ch];
-                out->alpha[pix + l] = alpha[l];
-                out->depth[pix + l] = dep[k][l];
-                out->depth_expected[pix + l] = ed[l];
+                out->alpha[pix + l] = a4[l];
+                out->depth[pix + l] = d4[l];
+                out->depth_expected[pix + l] = e4[l];
                 if (write_state) {
-                    st->final_t[pix + l] = t[l];
-                    st->weight_sum[pix + l] = wsum[k][l];
-                    st->depth_expected[pix + l] = ed[l];
-                    st->last[pix + l] = last[k][l];
+                    st->final_t[pix + l] = t4[l];
+                    st->weight_sum[pix + l] = w4[l];
+                    st->depth_expected[pix + l] = e4[l];
+                    st->last[pix + l] = i4[l];
                 }
             }
         }
+    }
+}
+
+// Sums of each of the kPairGrads accumulators over its lanes, written to dst[0..kPairGrads). Halves are
+// folded first, then groups of four 4-lane vectors are transposed and added (a fixed order: deterministic).
+inline void ReduceAccumulators(const V8 acc[kPairGrads], float* dst) {
+    typedef float V4 __attribute__((vector_size(16)));
+    V4 h[12];
+    for (int k = 0; k < kPairGrads; ++k) {
+#if GH_LANES == 8
+        h[k] = __builtin_shufflevector(acc[k], acc[k], 0, 1, 2, 3) + __builtin_shufflevector(acc[k], acc[k], 4, 5, 6, 7);
+#else
+        h[k] = acc[k];
+#endif
+    }
+    for (int k = kPairGrads; k < 12; ++k) h[k] = V4{};
+    for (int g = 0; g < 3; ++g) {
+        const V4 a = h[4 * g], b = h[4 * g + 1], c = h[4 * g + 2], d = h[4 * g + 3];
+        const V4 ab = __builtin_shufflevector(a, b, 0, 4, 2, 6) + __builtin_shufflevector(a, b, 1, 5, 3, 7);
+        const V4 cd = __builtin_shufflevector(c, d, 0, 4, 2, 6) + __builtin_shufflevector(c, d, 1, 5, 3, 7);
+        const V4 sum = __builtin_shufflevector(ab, cd, 0, 1, 4, 5) + __builtin_shufflevector(ab, cd, 2, 3, 6, 7);
+        for (int l = 0; l < 4 && 4 * g + l < kPairGrads; ++l) dst[4 * g + l] = sum[l];
     }
 }
 
@@ -200,17 +307,17 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
     const int tx = tile % st.tiles_x, ty = tile / st.tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int tw = std::min(kTileSize, st.width - x0), th = std::min(kTileSize, st.height - y0);
-    V8 trans[kTileChunks], q[kTileChunks], gr[kTileChunks], gg[kTileChunks], gb[kTileChunks], gd[kTileChunks];
-    I8 last[kTileChunks];
+    V8 trans[kTileBlocks], q[kTileBlocks], gr[kTileBlocks], gg[kTileBlocks], gb[kTileBlocks], gd[kTileBlocks];
+    I8 last[kTileBlocks];
     int32_t max_last = 0;
-    for (int k = 0; k < kTileChunks; ++k) {
+    for (int k = 0; k < kTileBlocks; ++k) {
         trans[k] = Splat8(1.f);
         q[k] = gr[k] = gg[k] = gb[k] = gd[k] = Splat8(0.f);
         last[k] = Splat8i(0);
     }
     for (int y = 0; y < th; ++y) {
         for (int x = 0; x < tw; ++x) {
-            const int k = y * kChunksPerRow + x / kVec, l = x % kVec;
+            const int k = (y / kBlockH) * kBlocksX + x / kBlockW, l = (y % kBlockH) * kBlockW + x % kBlockW;
             const size_t pix = static_cast<size_t>(y0 + y) * st.width + (x0 + x);
             const float t_final = st.final_t[pix];
             const float g_r = grad_out.rgb ? grad_out.rgb[pix * 3 + 0] : 0.f;
@@ -233,14 +340,7 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
             max_last = std::max(max_last, st.last[pix]);
         }
     }
-    V8 lane_x[kChunksPerRow];
-    I8 lane_i[kChunksPerRow];
-    for (int k = 0; k < kChunksPerRow; ++k) {
-        for (int l = 0; l < kVec; ++l) {
-            lane_x[k][l] = float(x0 + k * kVec + l) + 0.5f;
-            lane_i[k][l] = k * kVec + l;
-        }
-    }
+    const TileLanes lanes(x0, y0);
     const int64_t begin = st.tile_offsets[tile];
     const V8 min_alpha = Splat8(float(kMinAlpha)), max_alpha = Splat8(float(kMaxAlpha));
     const V8 zero = Splat8(0.f), one = Splat8(1.f);
@@ -251,34 +351,35 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
     for (int64_t e = begin + max_last - 1; e >= begin; --e) {
         if (e - 4 >= begin) __builtin_prefetch(sorted + entries[e - 4]);
         const Splat<float>& s = sorted[entries[e]];
-        const int lx0 = std::max(s.box[0] - x0, 0), lx1 = std::min(s.box[2] - x0, kTileSize - 1);
-        const int ly0 = std::max(s.box[1] - y0, 0), ly1 = std::min(s.box[3] - y0, kTileSize - 1);
+        const PairBox box(s, x0, y0);
         const RowExtent extent(s, x0);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;
+        const I8 vx0 = Splat8i(box.lx0), vx1 = Splat8i(box.lx1), vy0 = Splat8i(box.ly0), vy1 = Splat8i(box.ly1);
         V8 acc[kPairGrads];
         for (auto& x : acc) x = zero;
-        for (int y = ly0; y <= ly1; ++y) {
-            const float dy = float(y0 + y) + 0.5f - v;
-            int rx0 = lx0, rx1 = lx1;
-            if (!extent.Row(dy, &rx0, &rx1)) continue;
-            const float c_dy2 = -0.5f * c * dy * dy;
-            const I8 vx0 = Splat8i(rx0), vx1 = Splat8i(rx1);
-            for (int chunk = rx0 / kVec; chunk <= rx1 / kVec; ++chunk) {
-                const int k = y * kChunksPerRow + chunk;
-                const V8 dx = lane_x[chunk] - u;
-                const V8 power = -0.5f * a * dx * dx + c_dy2 - b * dx * dy;
+        for (int by = box.by0; by <= box.by1; ++by) {
+            int b0, b1;
+            if (!BlockRowColumns(extent, box, lanes, by, v, &b0, &b1)) continue;
+            const V8 dy = lanes.py[by] - v;
+            const V8 c_dy2 = -0.5f * c * dy * dy, b_dy = b * dy;
+            const V8 half_dy2 = -0.5f * dy * dy;
+            const I8 in_rows = (lanes.ly[by] >= vy0) & (lanes.ly[by] <= vy1);
+            for (int bx = b0; bx <= b1; ++bx) {
+                const int k = by * kBlocksX + bx;
+                const V8 dx = lanes.px[bx] - u;
+                const V8 power = Power(dx, a, c_dy2, b_dy);
                 const V8 gauss = ExpNonPositive8(power);
                 const V8 raw_alpha = o * gauss;
                 const V8 alpha = Min8(raw_alpha, max_alpha);
-                const I8 in_row = (lane_i[chunk] >= vx0) & (lane_i[chunk] <= vx1);
-                const I8 use = in_row & (index < last[k]) & (power <= zero) & (alpha >= min_alpha);
-                const V8 one_minus = one - alpha;
-                const V8 t_here = trans[k] / one_minus;
+                const I8 in_box = in_rows & (lanes.lx[bx] >= vx0) & (lanes.lx[bx] <= vx1);
+                const I8 use = in_box & (index < last[k]) & (power <= zero) & (alpha >= min_alpha);
+                const V8 inv_one_minus = one / (one - alpha);
+                const V8 t_here = trans[k] * inv_one_minus;
                 const V8 weight = alpha * t_here;
                 const V8 g_weight = gr[k] * col_r + gg[k] * col_g + gb[k] * col_b + gd[k] * z;
-                const V8 g_alpha = t_here * g_weight - q[k] / one_minus;
+                const V8 g_alpha = t_here * g_weight - q[k] * inv_one_minus;
                 const V8 g_alpha_raw = raw_alpha <= max_alpha ? g_alpha : zero;
                 const V8 g_power = use ? g_alpha_raw * alpha : zero;
                 const V8 w_used = use ? weight : zero;
@@ -291,13 +392,11 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
                 acc[kGv] += g_power * (c * dy + b * dx);
                 acc[kGa] += -0.5f * g_power * dx * dx;
                 acc[kGb] += -g_power * dx * dy;
-                acc[kGc] += (-0.5f * dy * dy) * g_power;
+                acc[kGc] += half_dy2 * g_power;
                 q[k] += w_used * g_weight;
                 trans[k] = use ? t_here : trans[k];
             }
         }
-        float* dst = pair_grads + e * kPairGrads;
-        for (int k = 0; k < kPairGrads; ++k) dst[k] = HorizontalSum(acc[k]);
+        ReduceAccumulators(acc, pair_grads + e * kPairGrads);
     }
 }
-
