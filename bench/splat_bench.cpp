@@ -103,9 +103,10 @@ void BM_SplatForward(benchmark::State& state) {
     const gh::splat::GaussianView view = gh::splat::ViewOf(cloud);
     gh::splat::RenderOptions opt;
     gh::splat::RenderState rs;
+    gh::splat::RenderOutput out;  // reused: no per-frame allocation
     const double cpu0 = ProcessCpuSeconds();
     for (auto _ : state) {
-        gh::splat::RenderOutput out = gh::splat::Render(view, cam, opt, &rs);
+        gh::splat::Render(view, cam, opt, &rs, &out);
         benchmark::DoNotOptimize(out.rgb.data());
     }
     state.counters["cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) / double(state.iterations());
@@ -137,8 +138,9 @@ void BM_SplatForwardBackward(benchmark::State& state) {
     gh::splat::GaussianGradients grads;
     grads.Resize(cloud.size(), cloud.sh_degree);
     const double cpu0 = ProcessCpuSeconds();
+    gh::splat::RenderOutput out;
     for (auto _ : state) {
-        gh::splat::RenderOutput out = gh::splat::Render(view, cam, opt, &rs);
+        gh::splat::Render(view, cam, opt, &rs, &out);
         gh::splat::RenderBackward(view, cam, opt, rs, g, &grads);
         benchmark::DoNotOptimize(grads.means.data());
     }

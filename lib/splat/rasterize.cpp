@@ -79,24 +79,27 @@ void RenderT(const GaussiansT<S>& gaussians, const Camera& camera, const RenderO
     const size_t pixels = static_cast<size_t>(width) * height;
     out->width = width;
     out->height = height;
-    out->rgb.assign(pixels * 3, S(0));
-    out->alpha.assign(pixels, S(0));
-    out->depth.assign(pixels, S(0));
-    out->depth_expected.assign(pixels, S(0));
+    // Every pixel is written by its tile below: buffers are resized, never filled, so a caller that renders
+    // into the same RenderOutput every frame pays no allocation and no zeroing.
+    out->rgb.resize(pixels * 3);
+    out->alpha.resize(pixels);
+    out->depth.resize(options.depth_outputs ? pixels : 0);
+    out->depth_expected.resize(options.depth_outputs ? pixels : 0);
     st->width = width;
     st->height = height;
     st->tiles_x = (width + kTileSize - 1) / kTileSize;
     st->tiles_y = (height + kTileSize - 1) / kTileSize;
     st->count = std::max<int64_t>(gaussians.count, 0);
     st->sh_degree = EvaluatedDegree(gaussians.sh_degree, options);
-    // Every pixel is written by its tile below: no fill needed (the state is reused across frames).
-    // Without a caller's state nothing reads them: not even allocated.
+    // The state's per-pixel arrays, tile-major (see StateT): likewise never filled. Without a caller's state
+    // nothing reads them: not even allocated.
     const bool write_state = state != nullptr;
     if (write_state) {
-        st->final_t.resize(pixels);
-        st->weight_sum.resize(pixels);
-        st->depth_expected.resize(pixels);
-        st->last.resize(pixels);
+        const size_t tile_pixels = static_cast<size_t>(st->tiles_x) * st->tiles_y * kTileSize * kTileSize;
+        st->final_t.resize(tile_pixels);
+        st->weight_sum.resize(tile_pixels);
+        st->depth.resize(tile_pixels);
+        st->last.resize(tile_pixels);
     }
     const S background[3] = {static_cast<S>(options.background[0]), static_cast<S>(options.background[1]),
                              static_cast<S>(options.background[2])};
@@ -203,20 +206,30 @@ GaussiansT<float> ToInternal(const GaussianView& view) {
 
 }  // namespace
 
-RenderOutput Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
-                    RenderState* state) {
+void Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options, RenderState* state,
+            RenderOutput* out) {
+    // The kernels write internal::ImagesT; the caller's buffers are swapped in and out (no copies).
     ImagesT<float> images;
+    images.rgb.swap(out->rgb);
+    images.alpha.swap(out->alpha);
+    images.depth.swap(out->depth);
+    images.depth_expected.swap(out->depth_expected);
     internal::RenderT<float>(ToInternal(gaussians), camera, options, &images,
                              state ? &state->impl().state : nullptr);
+    out->width = images.width;
+    out->height = images.height;
+    out->rgb.swap(images.rgb);
+    out->alpha.swap(images.alpha);
+    out->depth.swap(images.depth);
+    out->depth_expected.swap(images.depth_expected);
+    out->num_visible = images.num_visible;
+    out->num_skipped_invalid = images.num_skipped_invalid;
+}
+
+RenderOutput Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
+                    RenderState* state) {
     RenderOutput out;
-    out.width = images.width;
-    out.height = images.height;
-    out.rgb = std::move(images.rgb);
-    out.alpha = std::move(images.alpha);
-    out.depth = std::move(images.depth);
-    out.depth_expected = std::move(images.depth_expected);
-    out.num_visible = images.num_visible;
-    out.num_skipped_invalid = images.num_skipped_invalid;
+    Render(gaussians, camera, options, state, &out);
     return out;
 }
 

@@ -33,6 +33,8 @@ struct RenderOptions {
     float near_plane = 0.2f;        // cull view-space z ≤ near (INRIA)
     bool antialiased = false;       // Mip-Splatting opacity compensation
     int sh_degree = -1;             // evaluate at most this degree (−1: the view's own)
+    bool depth_outputs = true;      // write RenderOutput::depth and depth_expected (false: left empty; the
+                                    // backward still takes depth gradients)
 };
 
 // Per-pixel images, row-major, top row first.
@@ -66,6 +68,11 @@ class RenderState {
 // Renders one view. When `state` is given, it is filled for RenderBackward.
 RenderOutput Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
                     RenderState* state = nullptr);
+
+// The same into caller-owned buffers: `out`'s vectors are resized only when the image size changes and are
+// never zero-filled (every pixel is written), so rendering every frame into one RenderOutput allocates nothing.
+void Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options, RenderState* state,
+            RenderOutput* out);
 
 // dL/d(output image): any may be empty (= zero). Sizes as in RenderOutput.
 struct RenderGradients {

@@ -149,10 +149,13 @@ struct StateT {
     std::vector<int64_t> tile_offsets;      // tiles + 1
     std::vector<Splat<S>> sorted;           // splats in depth order (rank r = order[r]): tile loops read these
     std::vector<int32_t> tile_entries;      // ranks into `sorted`, per tile front to back
-    std::vector<S> final_t;                 // H×W
-    std::vector<S> weight_sum;              // H×W, Σ α T
-    std::vector<S> depth_expected;          // H×W
-    std::vector<int32_t> last;              // H×W: contributors end (index into the tile's list + 1)
+    // Per pixel, tile-major (kTileSize² entries per tile, padding pixels of edge tiles included) in the order
+    // of the kernel pair that writes and reads them (row-major in the scalar loops, vector blocks in the float
+    // kernels): private to the forward/backward pair, so each stores its registers as they are.
+    std::vector<S> final_t;                 // T_final
+    std::vector<S> weight_sum;              // Σ α T
+    std::vector<S> depth;                   // D = Σ α T z
+    std::vector<int32_t> last;              // contributors end (index into the tile's list + 1)
 };
 
 // ---- Stages (each in its own file) ----

@@ -92,9 +92,10 @@ inline V8 Power(V8 dx, float a, V8 c_dy2, V8 b_dy) { return -0.5f * a * dx * dx 
 // outside the range has α < 1/255 in the kernels too and skipping it changes nothing. Only worth its square
 // roots for boxes wider than two blocks (small boxes are evaluated whole).
 struct RowExtent {
-    bool bounded;
-    double ar2, det, inv_a, nb_a, base;
-    RowExtent(const Splat<float>& s, int x0) {
+    bool bounded = false;
+    double ar2 = 0, det = 0, inv_a = 0, nb_a = 0, base = 0;
+    RowExtent(const Splat<float>& s, int x0, bool wanted) {
+        if (!wanted) return;
         const double a = s.a, b = s.b, c = s.c;
         det = a * c - b * b;
         bounded = std::isfinite(s.r2) && det > 0 && a > 0;
@@ -137,7 +138,7 @@ inline bool BlockRowColumns(const RowExtent& extent, const PairBox& box, const T
                             int* b0, int* b1) {
     *b0 = box.bx0;
     *b1 = box.bx1;
-    if (box.bx1 - box.bx0 < 2 || !extent.bounded) return true;
+    if (!extent.bounded) return true;
     int lo = kTileSize, hi = -1;
     for (int r = 0; r < kBlockH; ++r) {
         const int ly = by * kBlockH + r;
@@ -178,7 +179,7 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
         if (e + 4 < end) __builtin_prefetch(sorted + entries[e + 4]);
         const Splat<float>& s = sorted[entries[e]];
         const PairBox box(s, x0, y0);
-        const RowExtent extent(s, x0);
+        const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 2);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin + 1));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;
@@ -221,59 +222,73 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
             }
         }
     }
-    // Write-out, one block row of pixels (kBlockW) at a time (rgb interleaved through a small buffer).
+    // The state keeps the registers as they are (its layout is this kernel pair's own); the images are
+    // written row by row, kBlockW pixels at a time, rgb interleaved by shuffles.
+    if (write_state) {
+        const size_t base = static_cast<size_t>(tile) * kTileSize * kTileSize;
+        std::memcpy(st->final_t.data() + base, trans, sizeof(trans));
+        std::memcpy(st->weight_sum.data() + base, wsum, sizeof(wsum));
+        std::memcpy(st->depth.data() + base, dep, sizeof(dep));
+        std::memcpy(st->last.data() + base, last, sizeof(last));
+    }
+    typedef float V4 __attribute__((vector_size(16)));
+    const bool depth_out = !out->depth.empty();
+    float* const rgb_out = out->rgb.data();
+    float* const alpha_out = out->alpha.data();
+    float* const depth_out_p = out->depth.data();
+    float* const ed_out = out->depth_expected.data();
+    const int width = st->width;
     const V8 bg_r = Splat8(background[0]), bg_g = Splat8(background[1]), bg_b = Splat8(background[2]);
     for (int k = 0; k < kTileBlocks; ++k) {
         const int bx = k % kBlocksX, by = k / kBlocksX;
+        const int xl = bx * kBlockW;
+        if (xl >= tw || by * kBlockH >= th) continue;
         const V8 t = trans[k];
         const V8 r = cr[k] + t * bg_r, g = cg[k] + t * bg_g, bl = cb[k] + t * bg_b;
         const V8 alpha = one - t;
         const V8 ed = wsum[k] > zero ? dep[k] / wsum[k] : zero;
+        alignas(32) float rs[kVec], gs[kVec], bs[kVec], as[kVec], ds[kVec], es[kVec];
+        std::memcpy(rs, &r, sizeof(r));
+        std::memcpy(gs, &g, sizeof(g));
+        std::memcpy(bs, &bl, sizeof(bl));
+        std::memcpy(as, &alpha, sizeof(alpha));
+        std::memcpy(ds, &dep[k], sizeof(V8));
+        std::memcpy(es, &ed, sizeof(ed));
+        const int n = std::min(kBlockW, tw - xl);
         for (int row = 0; row < kBlockH; ++row) {
-            const int y = by * kBlockH + row, xl = bx * kBlockW;
-            if (y >= th || xl >= tw) continue;
-            const int n = std::min(kBlockW, tw - xl);
+            const int y = by * kBlockH + row;
+            if (y >= th) break;
             const int l0 = row * kBlockW;
-            const size_t pix = static_cast<size_t>(y0 + y) * st->width + (x0 + xl);
-            float rgb[3 * kBlockW];
-            for (int l = 0; l < kBlockW; ++l) {
-                rgb[3 * l + 0] = r[l0 + l];
-                rgb[3 * l + 1] = g[l0 + l];
-                rgb[3 * l + 2] = bl[l0 + l];
-            }
-            float a4[kBlockW], d4[kBlockW], e4[kBlockW], t4[kBlockW], w4[kBlockW];
-            int32_t i4[kBlockW];
-            for (int l = 0; l < kBlockW; ++l) {
-                a4[l] = alpha[l0 + l];
-                d4[l] = dep[k][l0 + l];
-                e4[l] = ed[l0 + l];
-                t4[l] = t[l0 + l];
-                w4[l] = wsum[k][l0 + l];
-                i4[l] = last[k][l0 + l];
-            }
+            const size_t pix = static_cast<size_t>(y0 + y) * width + (x0 + xl);
             if (n == kBlockW) {  // constant sizes: plain vector stores
-                std::memcpy(out->rgb.data() + pix * 3, rgb, sizeof(rgb));
-                std::memcpy(out->alpha.data() + pix, a4, sizeof(a4));
-                std::memcpy(out->depth.data() + pix, d4, sizeof(d4));
-                std::memcpy(out->depth_expected.data() + pix, e4, sizeof(e4));
-                if (write_state) {
-                    std::memcpy(st->final_t.data() + pix, t4, sizeof(t4));
-                    std::memcpy(st->weight_sum.data() + pix, w4, sizeof(w4));
-                    std::memcpy(st->depth_expected.data() + pix, e4, sizeof(e4));
-                    std::memcpy(st->last.data() + pix, i4, sizeof(i4));
+                V4 r4, g4, b4;
+                std::memcpy(&r4, rs + l0, 16);
+                std::memcpy(&g4, gs + l0, 16);
+                std::memcpy(&b4, bs + l0, 16);
+                const V4 rg = __builtin_shufflevector(r4, g4, 0, 4, 1, 5);        // r0 g0 r1 g1
+                const V4 gb = __builtin_shufflevector(g4, b4, 1, 5, 2, 6);        // g1 b1 g2 b2
+                const V4 rg3 = __builtin_shufflevector(r4, g4, 3, 7, 3, 7);       // r3 g3 . .
+                const V4 o0 = __builtin_shufflevector(rg, b4, 0, 1, 4, 2);        // r0 g0 b0 r1
+                const V4 o1 = __builtin_shufflevector(gb, r4, 0, 1, 6, 2);        // g1 b1 r2 g2
+                const V4 o2 = __builtin_shufflevector(b4, rg3, 2, 4, 5, 3);       // b2 r3 g3 b3
+                std::memcpy(rgb_out + pix * 3, &o0, 16);
+                std::memcpy(rgb_out + pix * 3 + 4, &o1, 16);
+                std::memcpy(rgb_out + pix * 3 + 8, &o2, 16);
+                std::memcpy(alpha_out + pix, as + l0, 16);
+                if (depth_out) {
+                    std::memcpy(depth_out_p + pix, ds + l0, 16);
+                    std::memcpy(ed_out + pix, es + l0, 16);
                 }
                 continue;
             }
             for (int l = 0; l < n; ++l) {
-                for (int ch = 0; ch < 3; ++ch) out->rgb[(pix + l) * 3 + ch] = rgb[3 * l + ch];
-                out->alpha[pix + l] = a4[l];
-                out->depth[pix + l] = d4[l];
-                out->depth_expected[pix + l] = e4[l];
-                if (write_state) {
-                    st->final_t[pix + l] = t4[l];
-                    st->weight_sum[pix + l] = w4[l];
-                    st->depth_expected[pix + l] = e4[l];
-                    st->last[pix + l] = i4[l];
+                rgb_out[(pix + l) * 3 + 0] = rs[l0 + l];
+                rgb_out[(pix + l) * 3 + 1] = gs[l0 + l];
+                rgb_out[(pix + l) * 3 + 2] = bs[l0 + l];
+                alpha_out[pix + l] = as[l0 + l];
+                if (depth_out) {
+                    depth_out_p[pix + l] = ds[l0 + l];
+                    ed_out[pix + l] = es[l0 + l];
                 }
             }
         }
@@ -309,35 +324,36 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
     const int tw = std::min(kTileSize, st.width - x0), th = std::min(kTileSize, st.height - y0);
     V8 trans[kTileBlocks], q[kTileBlocks], gr[kTileBlocks], gg[kTileBlocks], gb[kTileBlocks], gd[kTileBlocks];
     I8 last[kTileBlocks];
+    const size_t base = static_cast<size_t>(tile) * kTileSize * kTileSize;
+    std::memcpy(trans, st.final_t.data() + base, sizeof(trans));
+    std::memcpy(last, st.last.data() + base, sizeof(last));
+    const float* const wsum = st.weight_sum.data() + base;
+    const float* const depth = st.depth.data() + base;
+    for (int k = 0; k < kTileBlocks; ++k) q[k] = gr[k] = gg[k] = gb[k] = gd[k] = Splat8(0.f);
     int32_t max_last = 0;
-    for (int k = 0; k < kTileBlocks; ++k) {
-        trans[k] = Splat8(1.f);
-        q[k] = gr[k] = gg[k] = gb[k] = gd[k] = Splat8(0.f);
-        last[k] = Splat8i(0);
-    }
     for (int y = 0; y < th; ++y) {
         for (int x = 0; x < tw; ++x) {
             const int k = (y / kBlockH) * kBlocksX + x / kBlockW, l = (y % kBlockH) * kBlockW + x % kBlockW;
+            const int sp = k * kVec + l;
             const size_t pix = static_cast<size_t>(y0 + y) * st.width + (x0 + x);
-            const float t_final = st.final_t[pix];
+            const float t_final = trans[k][l];
             const float g_r = grad_out.rgb ? grad_out.rgb[pix * 3 + 0] : 0.f;
             const float g_g = grad_out.rgb ? grad_out.rgb[pix * 3 + 1] : 0.f;
             const float g_b = grad_out.rgb ? grad_out.rgb[pix * 3 + 2] : 0.f;
             float g_alpha = grad_out.alpha ? grad_out.alpha[pix] : 0.f;
             float g_depth = grad_out.depth ? grad_out.depth[pix] : 0.f;
-            if (grad_out.depth_expected && st.weight_sum[pix] > 0.f) {
+            if (grad_out.depth_expected && wsum[sp] > 0.f) {
                 const float g_ed = grad_out.depth_expected[pix];
-                g_depth += g_ed / st.weight_sum[pix];
-                g_alpha -= g_ed * st.depth_expected[pix] / st.weight_sum[pix];
+                const float ed = depth[sp] / wsum[sp];
+                g_depth += g_ed / wsum[sp];
+                g_alpha -= g_ed * ed / wsum[sp];
             }
-            trans[k][l] = t_final;
             q[k][l] = t_final * (g_r * background[0] + g_g * background[1] + g_b * background[2] - g_alpha);
             gr[k][l] = g_r;
             gg[k][l] = g_g;
             gb[k][l] = g_b;
             gd[k][l] = g_depth;
-            last[k][l] = st.last[pix];
-            max_last = std::max(max_last, st.last[pix]);
+            max_last = std::max(max_last, last[k][l]);
         }
     }
     const TileLanes lanes(x0, y0);
@@ -352,7 +368,7 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
         if (e - 4 >= begin) __builtin_prefetch(sorted + entries[e - 4]);
         const Splat<float>& s = sorted[entries[e]];
         const PairBox box(s, x0, y0);
-        const RowExtent extent(s, x0);
+        const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 2);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;

@@ -95,14 +95,16 @@ void ForwardTile(int tile, const S background[3], bool write_state, StateT<S>* s
             out->rgb[pix * 3 + 1] = cg[p] + trans[p] * background[1];
             out->rgb[pix * 3 + 2] = cb[p] + trans[p] * background[2];
             out->alpha[pix] = S(1) - trans[p];
-            out->depth[pix] = dep[p];
-            const S ed = wsum[p] > S(0) ? dep[p] / wsum[p] : S(0);
-            out->depth_expected[pix] = ed;
+            if (!out->depth.empty()) {
+                out->depth[pix] = dep[p];
+                out->depth_expected[pix] = wsum[p] > S(0) ? dep[p] / wsum[p] : S(0);
+            }
             if (!write_state) continue;
-            st->final_t[pix] = trans[p];
-            st->weight_sum[pix] = wsum[p];
-            st->depth_expected[pix] = ed;
-            st->last[pix] = static_cast<int32_t>(last[p]);
+            const size_t q = static_cast<size_t>(tile) * kPixels + p;  // the state's tile-major layout
+            st->final_t[q] = trans[p];
+            st->weight_sum[q] = wsum[p];
+            st->depth[q] = dep[p];
+            st->last[q] = static_cast<int32_t>(last[p]);
         }
     }
 }
@@ -132,17 +134,19 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
             continue;
         }
         const size_t pix = static_cast<size_t>(y0 + y) * st.width + (x0 + x);
-        const S t_final = st.final_t[pix];
+        const size_t sp = static_cast<size_t>(tile) * kPixels + p;  // the state's tile-major layout
+        const S t_final = st.final_t[sp];
         const S g_r = has_rgb ? grad_out.rgb[pix * 3 + 0] : S(0);
         const S g_g = has_rgb ? grad_out.rgb[pix * 3 + 1] : S(0);
         const S g_b = has_rgb ? grad_out.rgb[pix * 3 + 2] : S(0);
         S g_alpha = has_alpha ? grad_out.alpha[pix] : S(0);
         S g_depth = has_d ? grad_out.depth[pix] : S(0);
-        if (has_ed && st.weight_sum[pix] > S(0)) {
+        if (has_ed && st.weight_sum[sp] > S(0)) {
             // ED = D / Σw and Σw = 1 − T_final: dED/dD = 1/Σw, dED/dΣw = −ED/Σw (an alpha-like term).
             const S g_ed = grad_out.depth_expected[pix];
-            g_depth += g_ed / st.weight_sum[pix];
-            g_alpha -= g_ed * st.depth_expected[pix] / st.weight_sum[pix];
+            const S ed = st.depth[sp] / st.weight_sum[sp];
+            g_depth += g_ed / st.weight_sum[sp];
+            g_alpha -= g_ed * ed / st.weight_sum[sp];
         }
         trans[p] = t_final;
         q[p] = t_final * (g_r * background[0] + g_g * background[1] + g_b * background[2] - g_alpha);
@@ -150,7 +154,7 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
         gg[p] = g_g;
         gb[p] = g_b;
         gd[p] = g_depth;
-        last[p] = st.last[pix];
+        last[p] = st.last[sp];
         max_last = std::max(max_last, last[p]);
     }
     alignas(64) S lane_x[kTileSize];
