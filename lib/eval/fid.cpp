@@ -20,19 +20,17 @@ constexpr int64_t kRowsPerBlock = 512;
 constexpr int64_t kMaxChunks = 8;
 constexpr int64_t kColsPerTask = 128;
 
-// Y = Aᵀ·(S·A) for symmetric S, computed in fixed column blocks in parallel (Eigen's GEMM is single-threaded
-// without OpenMP; two cores halve the two D³ products).
-Eigen::MatrixXd CongruenceTransform(const Eigen::MatrixXd& s, const Eigen::MatrixXd& a) {
+// Aᵀ·B for d×d A, B, in fixed column blocks in parallel (Eigen's GEMM is single-threaded without OpenMP).
+Eigen::MatrixXd ProductTn(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     const int64_t d = a.cols();
     Eigen::MatrixXd out(d, d);
     const int64_t tasks = (d + kColsPerTask - 1) / kColsPerTask;
     const kernels::Table& k = kernels::Best();
     tbb::parallel_for(int64_t{0}, tasks, [&](int64_t t) {
         const int64_t c0 = t * kColsPerTask, nc = std::min(kColsPerTask, d - c0);
-        k.congruence(s.data(), a.data(), d, c0, nc, out.data());
+        k.product_tn(a.data(), b.data(), d, c0, nc, out.data());
     });
-    // Symmetrise: the two halves differ only by rounding.
-    return 0.5 * (out + out.transpose());
+    return out;
 }
 
 }  // namespace
@@ -66,42 +64,81 @@ Moments ComputeMoments(const RowMatrixXd& x) {
 
 namespace {
 
-double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd& sigma2, double* imaginary,
-                            SqrtMethod method, bool* used_cholesky) {
+// A square-root factor B of a covariance (B Bᵀ = Σ up to rounding) and how far Σ is from semi-definite.
+struct Factor {
+    Eigen::MatrixXd b;
+    bool negative = false;  // a pivot below zero beyond rounding: Σ is not PSD
+};
+
+Factor FactorCovariance(const Eigen::MatrixXd& sigma) {
+    const kernels::Table& k = kernels::Best();
+    const int64_t d = sigma.rows();
+    Factor f;
+    f.b.resize(d, d);
+    if (k.cholesky(sigma.data(), d, f.b.data())) return f;
+    double lo = 0, hi = 0;
+    k.semidefinite_factor(sigma.data(), d, f.b.data(), &lo, &hi);
+    f.negative = lo < -64.0 * static_cast<double>(d) * std::numeric_limits<double>::epsilon() * std::abs(hi);
+    return f;
+}
+
+// The imaginary part scipy's sqrtm shows when a covariance is not PSD: √(−μ_min) over the eigenvalues of
+// Bᵀ S B (similar to S·B Bᵀ), B the factor of the other covariance and S the indefinite one.
+double ImaginaryPart(const Eigen::MatrixXd& s, const Eigen::MatrixXd& b) {
+    const kernels::Table& k = kernels::Best();
+    const int64_t d = s.rows();
+    Eigen::MatrixXd c = ProductTn(b, s * b);
+    c = 0.5 * (c + c.transpose()).eval();
+    Eigen::VectorXd mu(d);
+    if (!k.symmetric_eigenvalues(c.data(), d, mu.data())) throw Error("FID: eigenvalue solver failed");
+    const double floor = 64.0 * static_cast<double>(d) * std::numeric_limits<double>::epsilon() *
+                         mu.cwiseAbs().maxCoeff();
+    return mu.minCoeff() < -floor ? std::sqrt(-mu.minCoeff()) : 0.0;
+}
+
+// `fid_base` = ‖μ1 − μ2‖² + tr Σ1 + tr Σ2 (the unregularised traces), for kAuto's error test.
+double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd& sigma2, double fid_base,
+                            double* imaginary, SqrtMethod method, bool* used_singular_values) {
     const kernels::Table& k = kernels::Best();
     const int64_t d = sigma1.rows();
-    Eigen::VectorXd mu(d);
-    Eigen::MatrixXd b(d, d);
-    bool cholesky = method == SqrtMethod::kCholesky || (method == SqrtMethod::kAuto && d >= kCholeskyFromDim);
-    if (cholesky) cholesky = k.cholesky(sigma1.data(), d, b.data());
-    if (!cholesky) {
-        Eigen::VectorXd lambda(d);
-        Eigen::MatrixXd u(d, d);
-        if (!k.symmetric_eigen(sigma1.data(), d, lambda.data(), u.data())) {
-            throw Error("FID: eigendecomposition of the first covariance failed");
+    const Factor f1 = FactorCovariance(sigma1), f2 = FactorCovariance(sigma2);
+    if (imaginary) {
+        *imaginary = f2.negative ? ImaginaryPart(sigma2, f1.b) : f1.negative ? ImaginaryPart(sigma1, f2.b) : 0.0;
+    }
+    const Eigen::MatrixXd m = ProductTn(f2.b, f1.b);  // M = B2ᵀ B1
+    if (method == SqrtMethod::kEigenvalues || (method == SqrtMethod::kAuto && d > kExactUpToDim)) {
+        Eigen::MatrixXd c = ProductTn(m, m);
+        c = 0.5 * (c + c.transpose()).eval();
+        Eigen::VectorXd mu(d);
+        if (!k.symmetric_eigenvalues(c.data(), d, mu.data())) throw Error("FID: eigenvalue solver failed");
+        const double trace = mu.cwiseMax(0.0).cwiseSqrt().sum();
+        if (method == SqrtMethod::kEigenvalues) {
+            if (used_singular_values) *used_singular_values = false;
+            return trace;
         }
-        // √Σ1 = U √Λ Uᵀ; √Σ1 Σ2 √Σ1 = U (√Λ Uᵀ Σ2 U √Λ) Uᵀ has the eigenvalues of C = Bᵀ Σ2 B with B = U √Λ.
-        // Eigenvalues of a PSD covariance below zero are rounding: clamp them.
-        b = u * lambda.cwiseMax(0.0).cwiseSqrt().asDiagonal();
+        // An eigenvalue μ of C carries an error of about δ = ε‖C‖ (backward-stable solver), so √μ is off by up
+        // to min(√δ, δ/√μ): keep this path only when the sum of those is far below the FID.
+        const double delta = 4.0 * std::numeric_limits<double>::epsilon() * mu.cwiseAbs().maxCoeff();
+        double error = 0;
+        for (int64_t i = 0; i < d; ++i) {
+            error += std::min(std::sqrt(delta), delta / std::sqrt(std::max(mu[i], delta)));
+        }
+        if (2.0 * error <= kFastPathTolerance * std::abs(fid_base - 2.0 * trace)) {
+            if (used_singular_values) *used_singular_values = false;
+            return trace;
+        }
     }
-    if (used_cholesky) *used_cholesky = cholesky;
-    const Eigen::MatrixXd c = CongruenceTransform(sigma2, b);
-    if (!k.symmetric_eigen(c.data(), d, mu.data(), nullptr)) {
-        throw Error("FID: eigendecomposition of √Σ1 Σ2 √Σ1 failed");
-    }
-    // Negative eigenvalues within rounding of the largest are noise; beyond it they are the "imaginary part"
-    // scipy's sqrtm would return (√ of a negative eigenvalue of Σ1 Σ2).
-    const double floor = 64.0 * static_cast<double>(mu.size()) * std::numeric_limits<double>::epsilon() *
-                         std::max(std::abs(mu.maxCoeff()), std::abs(mu.minCoeff()));
-    if (imaginary) *imaginary = mu.minCoeff() < -floor ? std::sqrt(-mu.minCoeff()) : 0.0;
-    return mu.cwiseMax(0.0).cwiseSqrt().sum();
+    Eigen::VectorXd sigma(d);
+    if (!k.singular_values(m.data(), d, sigma.data())) throw Error("FID: singular value solver failed");
+    if (used_singular_values) *used_singular_values = true;
+    return sigma.sum();
 }
 
 }  // namespace
 
 double TraceSqrtProduct(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd& sigma2, double* imaginary,
                         SqrtMethod method) {
-    return TraceSqrtProductImpl(sigma1, sigma2, imaginary, method, nullptr);
+    return TraceSqrtProductImpl(sigma1, sigma2, sigma1.trace() + sigma2.trace(), imaginary, method, nullptr);
 }
 
 FidResult FrechetDistance(const Moments& a, const Moments& b, const FidOptions& options) {
@@ -118,13 +155,14 @@ FidResult FrechetDistance(const Moments& a, const Moments& b, const FidOptions& 
         s1.diagonal().array() += options.eps;
         s2.diagonal().array() += options.eps;
     }
-    r.trace_sqrt = TraceSqrtProductImpl(s1, s2, &r.imaginary, options.method, &r.cholesky);
+    const double fid_base = r.mean_term + a.cov.trace() + b.cov.trace();
+    r.trace_sqrt = TraceSqrtProductImpl(s1, s2, fid_base, &r.imaginary, options.method, &r.singular_values);
     if (r.imaginary > options.imaginary_tol) {
         throw Error("FID: imaginary component " + std::to_string(r.imaginary) +
                     " in √(Σ1 Σ2) (a covariance is not positive semi-definite)");
     }
     // As in the reference, the offset enters only the square root, not the traces.
-    r.fid = r.mean_term + a.cov.trace() + b.cov.trace() - 2.0 * r.trace_sqrt;
+    r.fid = fid_base - 2.0 * r.trace_sqrt;
     return r;
 }
 

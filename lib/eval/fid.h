@@ -25,17 +25,20 @@ struct FidResult {
     double mean_term = 0;      // ‖μ1 − μ2‖²
     double trace_sqrt = 0;     // tr √(Σ1 Σ2) (of the regularised covariances when regularised)
     bool regularised = false;  // 1e-6·I was added to both covariances
-    double imaginary = 0;  // √(−λ_min) of √Σ1 Σ2 √Σ1 when λ_min < 0: the reference's imaginary part
-    bool cholesky = false;  // Σ1 was factored by Cholesky (SqrtMethod)
+    double imaginary = 0;  // √(−λ_min) of Σ1 Σ2 when λ_min < 0: the reference's imaginary part
+    bool singular_values = false;  // tr √ came from the singular values of B2ᵀ B1 (SqrtMethod)
 };
 
-// How Σ1 is factored for the symmetric form (both give a C similar to Σ1 Σ2; see TraceSqrtProduct).
+// How tr √(Σ1 Σ2) is taken from M = B2ᵀ B1, Σk = Bk Bkᵀ (see TraceSqrtProduct).
 enum class SqrtMethod {
-    kAuto,  // kEigen up to kCholeskyFromDim dimensions; above, kCholesky when Σ1 is positive definite
-    kEigen,  // B = U √Λ from the eigendecomposition Σ1 = U Λ Uᵀ, i.e. C = √Σ1 Σ2 √Σ1 rotated by U
-    kCholesky,  // B = L from Σ1 = L Lᵀ (falls back to kEigen when Σ1 is not numerically positive definite)
+    // kSingularValues up to kExactUpToDim dimensions; above, kEigenvalues when its error estimate is below
+    // kFastPathTolerance of the FID, else kSingularValues.
+    kAuto,
+    kSingularValues,  // Σ σ_i(M): absolute error ≈ ε‖M‖ = ε‖Σ‖, the accurate path
+    kEigenvalues,     // Σ √μ_i over the eigenvalues of C = Mᵀ M: error ≈ ε‖C‖ / √μ_i, the fast path
 };
-constexpr int64_t kCholeskyFromDim = 512;
+constexpr int64_t kExactUpToDim = 512;
+constexpr double kFastPathTolerance = 1e-9;
 
 struct FidOptions {
     double eps = 1e-6;            // the reference's offset
@@ -44,12 +47,14 @@ struct FidOptions {
     SqrtMethod method = SqrtMethod::kAuto;
 };
 
-// tr √(Σ1 Σ2) through the symmetric form: with √Σ1 = U √Λ Uᵀ (eigendecomposition, tiny negative λ clamped),
-// Σ1 Σ2 is similar to C = Bᵀ Σ2 B, B = U√Λ, symmetric PSD, so tr √(Σ1 Σ2) = Σ √μ_i over C's eigenvalues μ_i.
-// With B = L (Cholesky), C = Lᵀ Σ2 L is similar to Σ1 Σ2 as well (Σ1 Σ2 = L (Lᵀ Σ2 L) L⁻¹) and costs a sixth
-// of the eigenvector computation at 2048 dimensions (Eigen's eigenvector accumulation is unblocked).
-// `imaginary` receives √(−min μ) when some μ < 0 beyond rounding (else 0): the imaginary part scipy's sqrtm
-// would show.
+// tr √(Σ1 Σ2) from square-root factors Σk = Bk Bkᵀ (Cholesky; pivoted LDLᵀ, B = Pᵀ L √D, when Σk is only
+// semi-definite): Σ1 Σ2 = B1 (B1ᵀ B2 B2ᵀ) B1⁻¹ is similar to Mᵀ M with M = B2ᵀ B1 (also when B1 is singular,
+// by continuity), so tr √(Σ1 Σ2) = Σ σ_i(M), the nuclear norm of M. The singular values of M carry an
+// absolute error ≈ ε‖Σ‖; going through the eigenvalues of Mᵀ M (or of √Σ1 Σ2 √Σ1, the form this replaced)
+// squares the condition number, and √ of a rounding-level eigenvalue costs √(ε)‖Σ‖^½ — the digits the
+// earlier form lost on nearly identical sets with a wide spectrum (tests/data/eval/fid_hard_golden.npz).
+// `imaginary` receives √(−min μ) when Σ1 Σ2 has an eigenvalue μ < 0 beyond rounding, i.e. a covariance is
+// not positive semi-definite (else 0): the imaginary part scipy's sqrtm would show.
 double TraceSqrtProduct(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd& sigma2, double* imaginary,
                         SqrtMethod method = SqrtMethod::kAuto);
 

@@ -13,14 +13,20 @@ struct Table {
     const char* isa;
     // acc (d×d, lower triangle) += (X − 1 meanᵀ)ᵀ (X − 1 meanᵀ) for the `rows` rows of X (row-major, d wide).
     void (*accumulate_gram)(const double* x, int64_t rows, int64_t d, const double* mean, double* acc);
-    // out[:, c0 : c0+nc] = Aᵀ · (S · A[:, c0 : c0+nc]) for d×d S, A and out.
-    void (*congruence)(const double* s, const double* a, int64_t d, int64_t c0, int64_t nc, double* out);
-    // Eigenvalues (ascending) and, when `vectors` is not null, eigenvectors of the symmetric d×d `a`.
-    // Returns false when the solver did not converge.
-    bool (*symmetric_eigen)(const double* a, int64_t d, double* values, double* vectors);
+    // out[:, c0 : c0+nc] = Aᵀ · B[:, c0 : c0+nc] for d×d A, B and out.
+    void (*product_tn)(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out);
+    // Eigenvalues (ascending) of the symmetric d×d `a`; false when the solver did not converge.
+    bool (*symmetric_eigenvalues)(const double* a, int64_t d, double* values);
+    // Singular values (ascending) of the d×d `a`, to an absolute accuracy of a small multiple of ε‖a‖
+    // (Householder bidiagonalisation, then the bidiagonal's values); false when the solver did not converge.
+    bool (*singular_values)(const double* a, int64_t d, double* values);
     // The lower Cholesky factor L of the symmetric d×d `a` (zeros above the diagonal); false unless `a` is
     // numerically positive definite.
     bool (*cholesky)(const double* a, int64_t d, double* l);
+    // A factor B (d×d) with B Bᵀ = `a` up to rounding for a symmetric positive semi-definite `a`, by LDLᵀ with
+    // diagonal pivoting (B = Pᵀ L √D, pivots below zero clamped); the smallest and largest pivot go to
+    // `min_pivot`, `max_pivot` (a clearly negative pivot means `a` is not PSD).
+    void (*semidefinite_factor)(const double* a, int64_t d, double* b, double* min_pivot, double* max_pivot);
 };
 
 const Table& Generic();

@@ -12,6 +12,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 
 #include "eval/fid_kernels.h"
 
@@ -32,21 +33,47 @@ void AccumulateGram(const double* x, int64_t rows, int64_t d, const double* mean
     out.selfadjointView<Eigen::Lower>().rankUpdate(centred);
 }
 
-void Congruence(const double* s, const double* a, int64_t d, int64_t c0, int64_t nc, double* out) {
+void ProductTn(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out) {
     const Index n = static_cast<Index>(d);
-    const ColMap sm(s, n, n), am(a, n, n);
+    const ColMap am(a, n, n), bm(b, n, n);
     OutMap o(out, n, n);
-    const Eigen::MatrixXd sa = sm * am.middleCols(static_cast<Index>(c0), static_cast<Index>(nc));
-    o.middleCols(static_cast<Index>(c0), static_cast<Index>(nc)).noalias() = am.transpose() * sa;
+    o.middleCols(static_cast<Index>(c0), static_cast<Index>(nc)).noalias() =
+        am.transpose() * bm.middleCols(static_cast<Index>(c0), static_cast<Index>(nc));
 }
 
-bool SymmetricEigen(const double* a, int64_t d, double* values, double* vectors) {
+bool SymmetricEigenvalues(const double* a, int64_t d, double* values) {
     const Index n = static_cast<Index>(d);
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(
-        ColMap(a, n, n), vectors ? Eigen::ComputeEigenvectors : Eigen::EigenvaluesOnly);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(ColMap(a, n, n), Eigen::EigenvaluesOnly);
     if (es.info() != Eigen::Success) return false;
     Eigen::Map<Eigen::VectorXd>(values, n) = es.eigenvalues();
-    if (vectors) OutMap(vectors, n, n) = es.eigenvectors();
+    return true;
+}
+
+bool SingularValues(const double* a, int64_t d, double* values) {
+    const Index n = static_cast<Index>(d);
+    Eigen::Map<Eigen::VectorXd> out(values, n);
+    const ColMap am(a, n, n);
+    const double scale = am.cwiseAbs().maxCoeff();
+    if (!(scale > 0)) {
+        out.setZero();
+        return scale == 0;
+    }
+    // Householder bidiagonalisation is backward stable (the σ of a + E, ‖E‖ ≈ ε‖a‖); the bidiagonal B's σ are
+    // the non-negative eigenvalues of its Golub–Kahan form, the 2n×2n zero-diagonal tridiagonal with
+    // off-diagonal (b11, b12, b22, b23, …, bnn), whose eigenvalues are ±σ.
+    const Eigen::internal::UpperBidiagonalization<Eigen::MatrixXd> bid(am / scale);
+    const auto& band = bid.bidiagonal();
+    // Band storage (Eigen's diagonal() accessors are not const-correct): coeffs(1 + i − j, j) = B(i, j).
+    const auto& coeffs = band.coeffs();
+    Eigen::VectorXd diag = Eigen::VectorXd::Zero(2 * n), sub(2 * n - 1);
+    for (Index i = 0; i < n; ++i) {
+        sub[2 * i] = coeffs(1, i);
+        if (i + 1 < n) sub[2 * i + 1] = coeffs(0, i + 1);
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
+    es.computeFromTridiagonal(diag, sub, Eigen::EigenvaluesOnly);
+    if (es.info() != Eigen::Success) return false;
+    out = scale * es.eigenvalues().tail(n).cwiseMax(0.0);
     return true;
 }
 
@@ -58,10 +85,23 @@ bool Cholesky(const double* a, int64_t d, double* l) {
     return true;
 }
 
+void SemidefiniteFactor(const double* a, int64_t d, double* b, double* min_pivot, double* max_pivot) {
+    const Index n = static_cast<Index>(d);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(ColMap(a, n, n));
+    const Eigen::VectorXd pivots = ldlt.vectorD();
+    *min_pivot = pivots.minCoeff();
+    *max_pivot = pivots.maxCoeff();
+    // a = Pᵀ L D Lᵀ P, so B = Pᵀ L √D.
+    Eigen::MatrixXd l = ldlt.matrixL();
+    l = l * pivots.cwiseMax(0.0).cwiseSqrt().asDiagonal();
+    OutMap(b, n, n) = ldlt.transpositionsP().transpose() * l;
+}
+
 }  // namespace
 
 const Table& GH_FID_TABLE() {
-    static const Table table{GH_FID_ISA_NAME, AccumulateGram, Congruence, SymmetricEigen, Cholesky};
+    static const Table table{GH_FID_ISA_NAME, AccumulateGram,     ProductTn, SymmetricEigenvalues,
+                             SingularValues,  Cholesky,          SemidefiniteFactor};
     return table;
 }
 

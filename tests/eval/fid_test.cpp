@@ -1,11 +1,13 @@
 // FID against the scipy reference (tests/data/eval/fid_golden.npz from scripts/make_fid_golden.py), the
-// 60-digit ground truth stored beside it, and analytic cases.
+// 60-digit ground truth stored beside it, 50-digit values on hard inputs (fid_hard_golden.npz), and analytic
+// cases.
 #include "eval/fid.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <random>
 #include <string>
@@ -51,45 +53,83 @@ TEST_P(FidGolden, MatchesScipyReferenceAndExactValue) {
         // We regularise exactly when a covariance is singular by construction (N − 1 < D).
         EXPECT_EQ(r.regularised, names[i] == "few_samples");
         const double scipy = r.regularised ? offset[i] : fid[i];
-        // On exactly / nearly singular covariances √ of the rounding-level eigenvalues is ill-posed (error
-        // ~√(ε‖Σ‖) per null direction, different for each ISA's rounding): scipy itself is 1.6e-6 and 2.7e-6
-        // from the exact value there; we must be no worse than that.
+        // scipy's sqrtm is 1.6e-6 and 2.7e-6 (relative) from the 60-digit value on the near-collinear and
+        // exactly rank-deficient cases, so it is only a 5e-6 reference there; the exact value is 1e-11 here.
         const bool singular = names[i] == "near_collinear" || names[i] == "rank_deficient";
         EXPECT_NEAR(r.fid, scipy, (singular ? 5e-6 : 1e-6) * std::abs(scipy));
-        EXPECT_NEAR(r.fid, exact[i], (singular ? 3e-6 : 1e-6) * std::abs(exact[i]));
+        EXPECT_NEAR(r.fid, exact[i], 1e-11 * std::abs(exact[i]));
         EXPECT_EQ(r.imaginary, 0.0);
     }
 }
 
-INSTANTIATE_TEST_SUITE_P(BothFactorisations, FidGolden,
-                         ::testing::Values(SqrtMethod::kEigen, SqrtMethod::kCholesky), [](const auto& info) {
-                             return info.param == SqrtMethod::kEigen ? "Eigen" : "Cholesky";
+INSTANTIATE_TEST_SUITE_P(BothPaths, FidGolden,
+                         ::testing::Values(SqrtMethod::kSingularValues, SqrtMethod::kEigenvalues),
+                         [](const auto& info) {
+                             return info.param == SqrtMethod::kSingularValues ? "SingularValues" : "Eigenvalues";
                          });
 
-TEST(Fid, CholeskyAndEigenAgreeOnFullRankSets) {
-    const Moments a = ComputeMoments(Gaussian(2000, 600, 12)),
-                  b = ComputeMoments(Gaussian(1500, 600, 13, 0.1));
-    FidOptions eig, chol;
-    eig.method = SqrtMethod::kEigen;
-    chol.method = SqrtMethod::kCholesky;
-    const FidResult re = FrechetDistance(a, b, eig), rc = FrechetDistance(a, b, chol);
-    EXPECT_FALSE(re.cholesky);
-    EXPECT_TRUE(rc.cholesky);
-    EXPECT_NEAR(re.fid, rc.fid, 1e-9 * re.fid);
-    EXPECT_TRUE(FrechetDistance(a, b).cholesky);  // kAuto at 600 dimensions
+// Nearly identical sets with covariance eigenvalues over twelve decades (FID ≈ 1.7e-5 from terms ≈ 1):
+// tests/data/eval/fid_hard_golden.npz, 50-digit values from scripts/make_fid_hard_golden.py.
+TEST(FidHardGolden, AgreesWithFiftyDigitValue) {
+    const io::Npz g = io::ReadNpz(std::string(GH_TEST_DATA) + "/eval/fid_hard_golden.npz");
+    const auto names = g.Get("names").Strings();
+    const auto exact = g.GetDoubles("fid_exact"), trace = g.GetDoubles("trace_sqrt_exact");
+    ASSERT_EQ(names.size(), 2u);
+    for (size_t i = 0; i < names.size(); ++i) {
+        SCOPED_TRACE(names[i]);
+        const RowMatrixXd a = Matrix(g, "a_" + std::to_string(i)), b = Matrix(g, "b_" + std::to_string(i));
+        const FidResult r = FrechetDistance(ComputeMoments(a), ComputeMoments(b));
+        EXPECT_TRUE(r.singular_values);
+        EXPECT_FALSE(r.regularised);
+        // Measured 7e-11 to 9e-11 (every ISA): the rounding of tr Σ1 + tr Σ2 − 2 tr √ at the FID's scale.
+        EXPECT_NEAR(r.fid, exact[i], 5e-10 * exact[i]);
+        EXPECT_NEAR(r.trace_sqrt, trace[i], 1e-14 * trace[i]);
+        EXPECT_EQ(r.imaginary, 0.0);
+    }
 }
 
-TEST(Fid, CholeskyFallsBackToEigenOnSingularCovariance) {
+// The squared path loses the digits there (√ of eigenvalues of Mᵀ M down to 1e-24); kAuto must notice from
+// its error estimate and take the singular values, also above kExactUpToDim.
+TEST(Fid, AutoLeavesTheFastPathWhenItsErrorEstimateIsLarge) {
+    const int64_t d = kExactUpToDim + 40, n = 3 * d;
+    RowMatrixXd z = Gaussian(n, d, 21), w = Gaussian(n, d, 22);
+    for (int64_t k = 0; k < d; ++k) {
+        const double scale = std::pow(10.0, -6.0 * static_cast<double>(k) / static_cast<double>(d - 1));
+        z.col(k) *= scale;
+        w.col(k) *= 0.03 * scale;
+    }
+    const Moments a = ComputeMoments(z), b = ComputeMoments(z + w);
+    FidOptions exact;
+    exact.method = SqrtMethod::kSingularValues;
+    const FidResult ra = FrechetDistance(a, b), re = FrechetDistance(a, b, exact);
+    EXPECT_TRUE(ra.singular_values);
+    EXPECT_EQ(ra.fid, re.fid);
+}
+
+TEST(Fid, AutoKeepsTheFastPathOnWellConditionedSets) {
+    const int64_t d = kExactUpToDim + 40;
+    const Moments a = ComputeMoments(Gaussian(3 * d, d, 12)), b = ComputeMoments(Gaussian(3 * d, d, 13, 0.1));
+    FidOptions exact;
+    exact.method = SqrtMethod::kSingularValues;
+    const FidResult ra = FrechetDistance(a, b), re = FrechetDistance(a, b, exact);
+    EXPECT_FALSE(ra.singular_values);
+    EXPECT_TRUE(re.singular_values);
+    EXPECT_NEAR(ra.fid, re.fid, kFastPathTolerance * re.fid);
+}
+
+TEST(Fid, SemidefiniteCovarianceIsFactoredByPivotedLdlt) {
     Moments a, b;
     a.count = b.count = 1000;
     a.mean = b.mean = Eigen::Vector3d::Zero();
     a.cov = Eigen::Vector3d(1, 0, 4).asDiagonal();
     b.cov = Eigen::Vector3d(1, 1, 1).asDiagonal();
-    FidOptions chol;
-    chol.method = SqrtMethod::kCholesky;
-    const FidResult r = FrechetDistance(a, b, chol);
-    EXPECT_FALSE(r.cholesky);
-    EXPECT_NEAR(r.fid, 0.0 + 1.0 + 1.0, 1e-12);  // (1−1)² + (0−1)² + (2−1)²
+    for (const SqrtMethod method : {SqrtMethod::kSingularValues, SqrtMethod::kEigenvalues}) {
+        FidOptions options;
+        options.method = method;
+        const FidResult r = FrechetDistance(a, b, options);
+        EXPECT_NEAR(r.fid, 0.0 + 1.0 + 1.0, 1e-12);  // (1−1)² + (0−1)² + (2−1)²
+        EXPECT_EQ(r.imaginary, 0.0);
+    }
 }
 
 TEST(Fid, IdenticalSetsGiveZero) {
