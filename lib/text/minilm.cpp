@@ -31,6 +31,12 @@ MiniLmEncoder::RowMatrix ToMatrix(const std::vector<float>& v, int64_t rows, int
     return Eigen::Map<const MiniLmEncoder::RowMatrix>(v.data(), rows, cols);
 }
 
+std::vector<float> Packed(const MiniLmEncoder::RowMatrix& w) {
+    std::vector<float> packed(static_cast<size_t>(w.size()));
+    kernels::PackWeights(w.data(), w.rows(), w.cols(), packed.data());
+    return packed;
+}
+
 Eigen::RowVectorXf ToRow(const std::vector<float>& v) {
     return Eigen::Map<const Eigen::RowVectorXf>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
@@ -123,21 +129,21 @@ MiniLmEncoder MiniLmEncoder::Load(const std::string& dir_or_empty) {
     for (int l = 0; l < kLayers; ++l) {
         const std::string p = "encoder.layer." + std::to_string(l) + ".";
         Layer layer;
-        layer.qkv_w.resize(3 * kDim, kDim);
+        RowMatrix qkv_w(3 * kDim, kDim);
         layer.qkv_b.resize(3 * kDim);
         const char* parts[] = {"query", "key", "value"};
         for (int i = 0; i < 3; ++i) {
-            layer.qkv_w.middleRows(i * kDim, kDim) =
-                mat(p + "attention.self." + parts[i] + ".weight", kDim, kDim);
+            qkv_w.middleRows(i * kDim, kDim) = mat(p + "attention.self." + parts[i] + ".weight", kDim, kDim);
             layer.qkv_b.segment(i * kDim, kDim) = row(p + "attention.self." + parts[i] + ".bias", kDim);
         }
-        layer.out_w = mat(p + "attention.output.dense.weight", kDim, kDim);
+        layer.qkv_w = Packed(qkv_w);
+        layer.out_w = Packed(mat(p + "attention.output.dense.weight", kDim, kDim));
         layer.out_b = row(p + "attention.output.dense.bias", kDim);
         layer.attn_norm = {row(p + "attention.output.LayerNorm.weight", kDim),
                            row(p + "attention.output.LayerNorm.bias", kDim)};
-        layer.inter_w = mat(p + "intermediate.dense.weight", kIntermediate, kDim);
+        layer.inter_w = Packed(mat(p + "intermediate.dense.weight", kIntermediate, kDim));
         layer.inter_b = row(p + "intermediate.dense.bias", kIntermediate);
-        layer.ffn_out_w = mat(p + "output.dense.weight", kDim, kIntermediate);
+        layer.ffn_out_w = Packed(mat(p + "output.dense.weight", kDim, kIntermediate));
         layer.ffn_out_b = row(p + "output.dense.bias", kDim);
         layer.out_norm = {row(p + "output.LayerNorm.weight", kDim), row(p + "output.LayerNorm.bias", kDim)};
         enc.layers_.push_back(std::move(layer));

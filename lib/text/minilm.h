@@ -67,15 +67,16 @@ class MiniLmEncoder {
     struct LayerNorm {
         Eigen::RowVectorXf gamma, beta;
     };
+    // The weight matrices are packed in panels for the kernels (kernels::PackWeights in minilm_kernels.h).
     struct Layer {
-        RowMatrix qkv_w;  // (3·kDim) × kDim: query, key and value stacked so one product serves all three
+        std::vector<float> qkv_w;  // (3·kDim) × kDim: query, key and value stacked: one product serves all three
         Eigen::RowVectorXf qkv_b;
-        RowMatrix out_w;  // kDim × kDim
+        std::vector<float> out_w;  // kDim × kDim
         Eigen::RowVectorXf out_b;
         LayerNorm attn_norm;
-        RowMatrix inter_w;  // kIntermediate × kDim
+        std::vector<float> inter_w;  // kIntermediate × kDim
         Eigen::RowVectorXf inter_b;
-        RowMatrix ffn_out_w;  // kDim × kIntermediate
+        std::vector<float> ffn_out_w;  // kDim × kIntermediate
         Eigen::RowVectorXf ffn_out_b;
         LayerNorm out_norm;
     };

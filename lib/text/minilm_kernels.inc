@@ -14,6 +14,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include <immintrin.h>
+
 #include "text/minilm_kernels.h"
 
 namespace gh::text::kernels {
@@ -21,11 +23,8 @@ namespace {
 
 using Index = Eigen::Index;
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using RowMap = Eigen::Map<RowMatrix>;
-using ConstRowMap = Eigen::Map<const RowMatrix>;
 using StridedMap = Eigen::Map<RowMatrix, 0, Eigen::OuterStride<>>;
 using ConstStridedMap = Eigen::Map<const RowMatrix, 0, Eigen::OuterStride<>>;
-using ConstRowVectorMap = Eigen::Map<const Eigen::RowVectorXf>;
 
 constexpr float kLayerNormEps = 1e-12f;
 
@@ -41,7 +40,26 @@ constexpr int kLanes = 4;
 typedef float VF __attribute__((vector_size(kLanes * 4)));
 typedef int32_t VI __attribute__((vector_size(kLanes * 4)));
 
-inline VF Broadcast(float s) { return VF{} + s; }
+// Broadcasts through the ISA's intrinsic: GCC's code for a generic vector splat (VF{} + s, or lane by lane)
+// is a scalar add or a chain of inserts, which the micro-kernel cannot afford.
+inline VF Broadcast(float s) {
+#if defined(__AVX512F__)
+    return _mm512_set1_ps(s);
+#elif defined(__AVX__)
+    return _mm256_set1_ps(s);
+#else
+    return _mm_set1_ps(s);
+#endif
+}
+inline VF BroadcastFrom(const float* p) {
+#if defined(__AVX512F__)
+    return _mm512_set1_ps(*p);
+#elif defined(__AVX__)
+    return _mm256_broadcast_ss(p);
+#else
+    return _mm_load1_ps(p);
+#endif
+}
 inline VF Load(const float* p) {
     VF v;
     std::memcpy(&v, p, sizeof v);
@@ -49,6 +67,12 @@ inline VF Load(const float* p) {
 }
 inline void Store(float* p, VF v) { std::memcpy(p, &v, sizeof v); }
 inline VF Select(VI mask, VF a, VF b) { return mask ? a : b; }
+
+inline float Sum(VF v) {
+    float s = 0.0f;
+    for (int l = 0; l < kLanes; ++l) s += v[l];
+    return s;
+}
 
 // e^x, relative error ≲ 2e-7 for −87 ≤ x ≤ 88 (inputs are clamped to that range, so e^x never overflows
 // and very negative x give ≈ 1.6e-38 instead of 0). Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ½ln 2, the
@@ -109,8 +133,9 @@ inline void Transform(float* x, int64_t n, F f) {
 
 void GeluN(float* x, int64_t n) { Transform(x, n, [](VF v) { return Gelu(v); }); }
 
-// row ← softmax(row) for n ≥ 1 values.
-void SoftmaxRow(float* row, int64_t n) {
+// row ← exp(row − max row) for n ≥ 1 values; returns 1 / Σ row, the softmax's normalisation, which the
+// caller applies to the n × 32 product with the values rather than to the n × n weights.
+float ExpRow(float* row, int64_t n) {
     VF vmax = Broadcast(row[0]);
     int64_t i = 0;
     for (; i + kLanes <= n; i += kLanes) {
@@ -120,25 +145,84 @@ void SoftmaxRow(float* row, int64_t n) {
     float m = row[0];
     for (int l = 0; l < kLanes; ++l) m = vmax[l] > m ? vmax[l] : m;
     for (; i < n; ++i) m = row[i] > m ? row[i] : m;
-    Transform(row, n, [m](VF v) { return Exp(v - m); });
     VF vsum = VF{};
-    for (i = 0; i + kLanes <= n; i += kLanes) vsum += Load(row + i);
-    float sum = 0.0f;
-    for (int l = 0; l < kLanes; ++l) sum += vsum[l];
-    for (; i < n; ++i) sum += row[i];
-    const float inv = 1.0f / sum;
-    Transform(row, n, [inv](VF v) { return v * inv; });
+    for (i = 0; i + kLanes <= n; i += kLanes) {
+        const VF e = Exp(Load(row + i) - m);
+        Store(row + i, e);
+        vsum += e;
+    }
+    float sum = Sum(vsum);
+    for (; i < n; ++i) {
+        row[i] = std::exp(row[i] - m);
+        sum += row[i];
+    }
+    return 1.0f / sum;
 }
 
-// y (rows × out) = x (rows × in) · wᵀ + b.
-void Dense(const float* x, Index rows, Index in, const float* w, const float* b, Index out, float* y) {
-    RowMap ym(y, rows, out);
-    ym.noalias() = ConstRowMap(x, rows, in) * ConstRowMap(w, out, in).transpose();
-    ym.rowwise() += ConstRowVectorMap(b, out);
+// The dense layers' matrix product on weights packed at load time (PackWeights), so no call repacks them —
+// for a short prompt that repacking was most of the work. A micro-kernel keeps a block of kRowBlock rows ×
+// kPanel outputs in registers (AVX2: 6 × 2 vectors; AVX-512: 12 × 1; SSE2: 3 × 4) and walks the full input
+// depth: per input k, one broadcast of x per row and kPanel contiguous weights. The epilogue adds the bias
+// and the residual while the block is still in registers. (GELU there measured 3× slower than a separate
+// pass: the 12 long dependency chains at once spill and stall.)
+constexpr int kVecs = kPanel / kLanes;
+constexpr int kRowBlock = kLanes == 16 ? 12 : kLanes == 8 ? 6 : 3;
+
+enum class Epilogue { kStore, kAdd };  // y = xWᵀ + b; y += xWᵀ + b
+
+// Not inlined: each instance gets the whole register file for its accumulators.
+template <int R, Epilogue E>
+__attribute__((noinline)) void MicroKernel(const float* x, Index in, const float* panel, const float* bias, float* y, Index ldy) {
+    VF acc[R][kVecs];
+    for (int v = 0; v < kVecs; ++v) {
+        const VF b = Load(bias + v * kLanes);
+        for (int r = 0; r < R; ++r) acc[r][v] = b;
+    }
+    for (Index k = 0; k < in; ++k) {
+        VF w[kVecs];
+        for (int v = 0; v < kVecs; ++v) w[v] = Load(panel + k * kPanel + v * kLanes);
+        for (int r = 0; r < R; ++r) {
+            const VF xr = BroadcastFrom(x + r * in + k);
+            for (int v = 0; v < kVecs; ++v) acc[r][v] += xr * w[v];
+        }
+    }
+    for (int r = 0; r < R; ++r) {
+        for (int v = 0; v < kVecs; ++v) {
+            float* dst = y + r * ldy + v * kLanes;
+            VF out = acc[r][v];
+            if constexpr (E == Epilogue::kAdd) out += Load(dst);
+            Store(dst, out);
+        }
+    }
+}
+
+// The last n < kRowBlock rows of a panel.
+template <int R, Epilogue E>
+inline void TailKernel(int n, const float* x, Index in, const float* panel, const float* bias, float* y,
+                       Index ldy) {
+    if constexpr (R > 0) {
+        if (n == R) return MicroKernel<R, E>(x, in, panel, bias, y, ldy);
+        TailKernel<R - 1, E>(n, x, in, panel, bias, y, ldy);
+    }
+}
+
+// y (rows × out) {=, +=} x (rows × in) · Wᵀ + b, with W packed by PackWeights; out is a multiple of kPanel.
+template <Epilogue E>
+void Dense(const float* x, Index rows, Index in, const float* packed, const float* b, Index out, float* y) {
+    for (Index p = 0; p < out / kPanel; ++p) {
+        const float* panel = packed + p * in * kPanel;
+        const float* bias = b + p * kPanel;
+        float* yp = y + p * kPanel;
+        Index r = 0;
+        for (; r + kRowBlock <= rows; r += kRowBlock)
+            MicroKernel<kRowBlock, E>(x + r * in, in, panel, bias, yp + r * out, out);
+        TailKernel<kRowBlock - 1, E>(static_cast<int>(rows - r), x + r * in, in, panel, bias, yp + r * out,
+                                     out);
+    }
 }
 
 // 12-head self-attention of one n-token sequence: qkv is n × (3·kDim) (query | key | value), ctx n × kDim.
-void Attention(const float* qkv, Index n, float* ctx, RowMatrix& scores) {
+void Attention(const float* qkv, Index n, float* ctx, RowMatrix& scores, Eigen::VectorXf& inv_sums) {
     const float scale = 1.0f / std::sqrt(static_cast<float>(kHeadDim));
     const Eigen::OuterStride<> qkv_stride(3 * kDim), ctx_stride(kDim);
     for (int h = 0; h < kHeads; ++h) {
@@ -146,41 +230,49 @@ void Attention(const float* qkv, Index n, float* ctx, RowMatrix& scores) {
         const ConstStridedMap k(qkv + kDim + h * kHeadDim, n, kHeadDim, qkv_stride);
         const ConstStridedMap v(qkv + 2 * kDim + h * kHeadDim, n, kHeadDim, qkv_stride);
         scores.noalias() = (q * k.transpose()) * scale;
-        for (Index r = 0; r < n; ++r) SoftmaxRow(scores.row(r).data(), n);
-        StridedMap(ctx + h * kHeadDim, n, kHeadDim, ctx_stride).noalias() = scores * v;
+        inv_sums.resize(n);
+        for (Index r = 0; r < n; ++r) inv_sums[r] = ExpRow(scores.row(r).data(), n);
+        StridedMap c(ctx + h * kHeadDim, n, kHeadDim, ctx_stride);
+        c.noalias() = scores * v;
+        c = inv_sums.asDiagonal() * c;
     }
 }
 
+// Explicit vector loops rather than Eigen reductions: Eigen peels a reduction to the data's alignment, so
+// its summation order (and last bits) would depend on where malloc put x — batches would not repeat exactly.
 void LayerNorm(const float* gamma, const float* beta, int64_t rows, float* x) {
-    RowMap xm(x, static_cast<Index>(rows), kDim);
-    const ConstRowVectorMap g(gamma, kDim), b(beta, kDim);
-    for (Index r = 0; r < xm.rows(); ++r) {
-        auto v = xm.row(r);
-        const float mean = v.mean();
-        v.array() -= mean;
-        const float var = v.squaredNorm() / static_cast<float>(kDim);
-        v *= 1.0f / std::sqrt(var + kLayerNormEps);
-        v = v.cwiseProduct(g) + b;
+    static_assert(kDim % kLanes == 0);
+    for (int64_t r = 0; r < rows; ++r) {
+        float* v = x + r * kDim;
+        VF sum = VF{};
+        for (int i = 0; i < kDim; i += kLanes) sum += Load(v + i);
+        const float mean = Sum(sum) / static_cast<float>(kDim);
+        VF squares = VF{};
+        for (int i = 0; i < kDim; i += kLanes) {
+            const VF d = Load(v + i) - mean;
+            squares += d * d;
+        }
+        const float inv = 1.0f / std::sqrt(Sum(squares) / static_cast<float>(kDim) + kLayerNormEps);
+        for (int i = 0; i < kDim; i += kLanes)
+            Store(v + i, (Load(v + i) - mean) * inv * Load(gamma + i) + Load(beta + i));
     }
 }
 
 void EncoderLayer(const LayerWeights& w, const int64_t* offsets, int64_t num_seqs, float* x) {
     const Index total = static_cast<Index>(offsets[num_seqs]);
-    RowMatrix qkv(total, 3 * kDim), ctx(total, kDim), h(total, kDim), ffn(total, kIntermediate), scores;
-    Dense(x, total, kDim, w.qkv_w, w.qkv_b, 3 * kDim, qkv.data());
+    RowMatrix qkv(total, 3 * kDim), ctx(total, kDim), ffn(total, kIntermediate), scores;
+    Eigen::VectorXf inv_sums;
+    Dense<Epilogue::kStore>(x, total, kDim, w.qkv_w, w.qkv_b, 3 * kDim, qkv.data());
     for (int64_t s = 0; s < num_seqs; ++s) {
         Attention(qkv.data() + offsets[s] * 3 * kDim, static_cast<Index>(offsets[s + 1] - offsets[s]),
-                  ctx.data() + offsets[s] * kDim, scores);
+                  ctx.data() + offsets[s] * kDim, scores, inv_sums);
     }
-    RowMap xm(x, total, kDim);
-    Dense(ctx.data(), total, kDim, w.out_w, w.out_b, kDim, h.data());
-    xm += h;
+    Dense<Epilogue::kAdd>(ctx.data(), total, kDim, w.out_w, w.out_b, kDim, x);  // with the residual
     LayerNorm(w.attn_gamma, w.attn_beta, total, x);
     // Feed-forward with the exact (erf) GELU that BERT's "gelu" activation means.
-    Dense(x, total, kDim, w.inter_w, w.inter_b, kIntermediate, ffn.data());
+    Dense<Epilogue::kStore>(x, total, kDim, w.inter_w, w.inter_b, kIntermediate, ffn.data());
     GeluN(ffn.data(), ffn.size());
-    Dense(ffn.data(), total, kIntermediate, w.ffn_out_w, w.ffn_out_b, kDim, h.data());
-    xm += h;
+    Dense<Epilogue::kAdd>(ffn.data(), total, kIntermediate, w.ffn_out_w, w.ffn_out_b, kDim, x);
     LayerNorm(w.out_gamma, w.out_beta, total, x);
 }
 

@@ -27,6 +27,14 @@ bool CpuHas(const char* isa) {
 
 }  // namespace
 
+void PackWeights(const float* w, int64_t out, int64_t in, float* packed) {
+    for (int64_t p = 0; p < out / kPanel; ++p) {
+        for (int64_t k = 0; k < in; ++k) {
+            for (int64_t j = 0; j < kPanel; ++j) packed[(p * in + k) * kPanel + j] = w[(p * kPanel + j) * in + k];
+        }
+    }
+}
+
 const Table* Find(const char* isa) {
     if (std::strcmp(isa, "generic") == 0) return &Generic();
     if (std::strcmp(isa, "avx2") == 0) return CpuHas("avx2") ? &Avx2() : nullptr;
