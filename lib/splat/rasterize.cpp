@@ -152,31 +152,7 @@ void RenderBackwardT(const GaussiansT<S>& gaussians, const Camera& camera, const
                               BackwardTile<S>(t, background, st, grad_output, pair_grads.get());
                           }
                       });
-    const CameraS<S> cam = ConvertCamera<S>(camera);
-    const S near_plane = static_cast<S>(options.near_plane);
-    const int64_t m = static_cast<int64_t>(st.order.size());
-    tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 256), [&](const tbb::blocked_range<int64_t>& range) {
-        Projection<S> proj;
-        Splat<S> splat;
-        for (int64_t r = range.begin(); r < range.end(); ++r) {
-            const int64_t i = st.order[r];
-            S g2d[kPairGrads] = {};
-            bool any = false;
-            for (int64_t pair = st.pair_offsets[r]; pair < st.pair_offsets[r + 1]; ++pair) {
-                const S* src = pair_grads.get() + st.pair_entries[pair] * kPairGrads;
-                for (int k = 0; k < kPairGrads; ++k) {
-                    g2d[k] += src[k];
-                    any = any || src[k] != S(0);
-                }
-            }
-            if (!any) continue;
-            if (Project<S>(gaussians, i, cam, st.sh_degree, options.antialiased, near_plane, &proj, &splat,
-                           /*tight_box=*/false) != kVisible) {
-                continue;  // parameters changed since the forward pass
-            }
-            BackwardGaussian<S>(gaussians, i, cam, st.sh_degree, options.antialiased, proj, splat, g2d, grads);
-        }
-    });
+    BackwardGaussians<S>(gaussians, ConvertCamera<S>(camera), options, st, pair_grads.get(), grads);
 }
 
 template void RenderT<float>(const GaussiansT<float>&, const Camera&, const RenderOptions&, ImagesT<float>*,

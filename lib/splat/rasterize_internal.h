@@ -64,31 +64,6 @@ struct CameraS {
 };
 
 
-// Every intermediate of one Gaussian's preprocessing; the backward pass recomputes it with the same code.
-template <typename S>
-struct Projection {
-    S p[3];           // view-space mean
-    S qn[4];          // normalised quaternion
-    S qnorm;
-    S scale[3];
-    S rq[9];          // R(q)
-    S mq[9];          // R(q)·diag(s)
-    S cov3[9];        // world-space 3D covariance
-    S rx, ry;         // clamped x/z, y/z
-    bool clamp_x, clamp_y;
-    S jw[6];          // J·W (2×3), W the camera rotation
-    S cov2[3];        // 2D covariance before the low-pass (A, B, C)
-    S det_dilated;
-    S ratio;          // det Σ / det(Σ + 0.3 I)
-    bool rho_clamped;
-    S rho;
-    S opacity;        // sigmoid(logit)
-    S dir[3];         // unit view direction (camera centre → mean)
-    S dir_len;
-    S sh_out[3];      // SH before the +0.5 and clamp
-};
-
-// GaussianView with a scalar type of choice.
 template <typename S>
 struct GaussiansT {
     int64_t count = 0;
@@ -160,20 +135,19 @@ struct StateT {
 
 // ---- Stages (each in its own file) ----
 
-// project.cpp: the camera in the kernels' scalar type; one Gaussian's projection (returns kVisible / kCulled /
-// kInvalid, fills `proj` and `splat` as far as it got; `tight_box` = false keeps the square 3σ box, a superset
-// of the tight one, for the backward pass); every Gaussian's (parallel); the transpose of Project.
+// project.cpp: the camera in the kernels' scalar type; every Gaussian's projection into st->status and
+// st->splats (parallel, SIMD across Gaussians); the per-Gaussian half of the backward pass: each visible
+// Gaussian's pair gradients summed in tile order and chained back to its parameters (+=).
 template <typename S>
 CameraS<S> ConvertCamera(const Camera& camera);
-template <typename S>
-uint8_t Project(const GaussiansT<S>& g, int64_t i, const CameraS<S>& cam, int degree, bool antialiased,
-                S near_plane, Projection<S>* proj, Splat<S>* splat, bool tight_box = true);
 template <typename S>
 void Preprocess(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options, int degree,
                 StateT<S>* st);
 template <typename S>
-void BackwardGaussian(const GaussiansT<S>& g, int64_t i, const CameraS<S>& cam, int degree, bool antialiased,
-                      const Projection<S>& w, const Splat<S>& s, const S* g2d, GradsT<S>* grads);
+void BackwardGaussians(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
+                       const StateT<S>& st, const S* pair_grads, GradsT<S>* grads);
+// Whether the AVX2/FMA kernels run (x86 CPUs that have them, unless GH_SPLAT_NO_AVX2 is set): tiles.cpp.
+bool UseAvx2();
 
 // binning.cpp: visible Gaussians in depth order, then into tiles (tile-major, depth order within a tile).
 template <typename S>
