@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -16,29 +17,54 @@ namespace gh::splat::internal {
 
 namespace {
 
-// Stable LSD radix sort of 32-bit keys carrying 32-bit values (11-bit digits, three passes).
-void RadixSort(std::vector<uint32_t>* keys, std::vector<int32_t>* values) {
-    const size_t n = keys->size();
-    std::vector<uint32_t> keys_tmp(n);
-    std::vector<int32_t> values_tmp(n);
+// Work is split into a fixed number of chunks (not by thread count), so every result below is the same on any
+// machine; TBB only decides which thread runs which chunk.
+constexpr int kChunks = 32;
+constexpr int kSortChunks = 8;  // fewer for the sort: its serial offset pass is digits × chunks long
+
+inline int64_t ChunkBegin(int64_t n, int chunk, int chunks = kChunks) { return n * chunk / chunks; }
+
+// Stable LSD radix sort of 32-bit keys carrying 32-bit values (11-bit digits, three passes). Each pass counts
+// digits per chunk in parallel, turns the (digit, chunk) counts into offsets in that order, and scatters the
+// chunks in parallel: stable, so ties keep their (index) order.
+void RadixSort(std::vector<uint32_t>* keys, std::vector<int32_t>* values, std::vector<uint32_t>* keys_tmp,
+               std::vector<int32_t>* values_tmp) {
+    const int64_t n = static_cast<int64_t>(keys->size());
+    keys_tmp->resize(static_cast<size_t>(n));
+    values_tmp->resize(static_cast<size_t>(n));
     constexpr int kBits = 11, kBuckets = 1 << kBits;
-    std::vector<size_t> count(kBuckets);
+    std::vector<int64_t> count(static_cast<size_t>(kSortChunks) * kBuckets);
     for (int shift = 0; shift < 32; shift += kBits) {
-        std::fill(count.begin(), count.end(), 0);
-        for (size_t i = 0; i < n; ++i) ++count[((*keys)[i] >> shift) & (kBuckets - 1)];
-        size_t run = 0;
-        for (auto& c : count) {
-            const size_t here = c;
-            c = run;
-            run += here;
+        const uint32_t* k_in = keys->data();
+        const int32_t* v_in = values->data();
+        uint32_t* k_out = keys_tmp->data();
+        int32_t* v_out = values_tmp->data();
+        tbb::parallel_for(0, kSortChunks, [&](int chunk) {
+            int64_t* c = count.data() + static_cast<size_t>(chunk) * kBuckets;
+            std::fill(c, c + kBuckets, 0);
+            for (int64_t i = ChunkBegin(n, chunk, kSortChunks); i < ChunkBegin(n, chunk + 1, kSortChunks); ++i) {
+                ++c[(k_in[i] >> shift) & (kBuckets - 1)];
+            }
+        });
+        int64_t run = 0;
+        for (int d = 0; d < kBuckets; ++d) {
+            for (int chunk = 0; chunk < kSortChunks; ++chunk) {
+                int64_t& c = count[static_cast<size_t>(chunk) * kBuckets + d];
+                const int64_t here = c;
+                c = run;
+                run += here;
+            }
         }
-        for (size_t i = 0; i < n; ++i) {
-            const size_t dst = count[((*keys)[i] >> shift) & (kBuckets - 1)]++;
-            keys_tmp[dst] = (*keys)[i];
-            values_tmp[dst] = (*values)[i];
-        }
-        keys->swap(keys_tmp);
-        values->swap(values_tmp);
+        tbb::parallel_for(0, kSortChunks, [&](int chunk) {
+            int64_t* c = count.data() + static_cast<size_t>(chunk) * kBuckets;
+            for (int64_t i = ChunkBegin(n, chunk, kSortChunks); i < ChunkBegin(n, chunk + 1, kSortChunks); ++i) {
+                const int64_t dst = c[(k_in[i] >> shift) & (kBuckets - 1)]++;
+                k_out[dst] = k_in[i];
+                v_out[dst] = v_in[i];
+            }
+        });
+        keys->swap(*keys_tmp);
+        values->swap(*values_tmp);
     }
 }
 
@@ -51,34 +77,43 @@ inline uint32_t DepthKey(double depth) {
     return bits;
 }
 
+}  // namespace
 
 // Visible Gaussians sorted front to back, then a two-level counting sort into tiles. The scatter runs over
 // fixed chunks of the depth order; the output does not depend on the chunking or the thread count.
-}  // namespace
-
 template <typename S>
 void BinTiles(StateT<S>* st) {
     const int64_t n = st->count;
-    st->order.clear();
-    st->order.reserve(static_cast<size_t>(n));
-    std::vector<uint32_t> keys;
-    keys.reserve(static_cast<size_t>(n));
-    for (int64_t i = 0; i < n; ++i) {
-        if (st->status[i] == kVisible) {
-            st->order.push_back(static_cast<int32_t>(i));
-            keys.push_back(DepthKey(static_cast<double>(st->splats[i].depth)));
+    // Visible Gaussians in index order with their depth keys: count per chunk, offsets, fill (parallel).
+    std::array<int64_t, kChunks + 1> start{};
+    tbb::parallel_for(0, kChunks, [&](int chunk) {
+        int64_t visible = 0;
+        for (int64_t i = ChunkBegin(n, chunk); i < ChunkBegin(n, chunk + 1); ++i) visible += st->status[i] == kVisible;
+        start[chunk + 1] = visible;
+    });
+    for (int chunk = 0; chunk < kChunks; ++chunk) start[chunk + 1] += start[chunk];
+    st->order.resize(static_cast<size_t>(start[kChunks]));
+    st->sort_keys.resize(static_cast<size_t>(start[kChunks]));
+    tbb::parallel_for(0, kChunks, [&](int chunk) {
+        int64_t out = start[chunk];
+        for (int64_t i = ChunkBegin(n, chunk); i < ChunkBegin(n, chunk + 1); ++i) {
+            if (st->status[i] != kVisible) continue;
+            st->order[out] = static_cast<int32_t>(i);
+            st->sort_keys[out++] = DepthKey(static_cast<double>(st->splats[i].depth));
         }
-    }
-    RadixSort(&keys, &st->order);
+    });
+    RadixSort(&st->sort_keys, &st->order, &st->sort_keys_tmp, &st->sort_values_tmp);
     const int64_t m = static_cast<int64_t>(st->order.size());
     st->sorted.resize(static_cast<size_t>(m));
     const int num_tiles = st->tiles_x * st->tiles_y;
     st->pair_offsets.resize(static_cast<size_t>(m) + 1);
+    st->rank.resize(static_cast<size_t>(n));  // read only where status == kVisible: not filled
     st->pair_offsets[0] = 0;
     // Gather in depth order and count each Gaussian's tiles in parallel, then a (cheap) serial prefix sum.
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
         for (int64_t r = range.begin(); r < range.end(); ++r) {
             st->sorted[r] = st->splats[st->order[r]];
+            st->rank[st->order[r]] = static_cast<int32_t>(r);
             const int32_t* box = st->sorted[r].box;
             st->pair_offsets[r + 1] = int64_t(box[2] / kTileSize - box[0] / kTileSize + 1) *
                                       (box[3] / kTileSize - box[1] / kTileSize + 1);
@@ -86,7 +121,6 @@ void BinTiles(StateT<S>* st) {
     });
     for (int64_t r = 0; r < m; ++r) st->pair_offsets[r + 1] += st->pair_offsets[r];
     const int64_t num_pairs = st->pair_offsets[m];
-    constexpr int kChunks = 32;
     const int64_t chunk_size = (m + kChunks - 1) / kChunks;
     std::vector<int64_t> cursor(static_cast<size_t>(kChunks) * num_tiles, 0);
     auto for_chunk_tiles = [&](int chunk, auto&& visit) {

@@ -107,7 +107,7 @@ struct Kernels<double> {
     }
     static void Backward(const GaussiansT<double>& g, const CameraS<double>& cam, const RenderOptions& o,
                          const StateT<double>& st, const double* pg, int64_t b, int64_t e, GradsT<double>* gr) {
-        scalar::BackwardRanks<double, double>(g, cam, o, st, pg, b, e, gr);
+        scalar::BackwardIndices<double, double>(g, cam, o, st, pg, b, e, gr);
     }
 };
 
@@ -123,9 +123,9 @@ struct Kernels<float> {
     static void Backward(const GaussiansT<float>& g, const CameraS<float>& cam, const RenderOptions& o,
                          const StateT<float>& st, const float* pg, int64_t b, int64_t e, GradsT<float>* gr) {
 #ifdef GH_PROJECT_HAVE_AVX2
-        if (UseAvx2()) return avx2::BackwardRanks<avx2::F, float>(g, cam, o, st, pg, b, e, gr);
+        if (UseAvx2()) return avx2::BackwardIndices<avx2::F, float>(g, cam, o, st, pg, b, e, gr);
 #endif
-        sse::BackwardRanks<sse::F, float>(g, cam, o, st, pg, b, e, gr);
+        sse::BackwardIndices<sse::F, float>(g, cam, o, st, pg, b, e, gr);
     }
 };
 
@@ -147,12 +147,11 @@ void Preprocess(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptio
 template <typename S>
 void BackwardGaussians(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
                        const StateT<S>& st, const S* pair_grads, GradsT<S>* grads) {
-    const int64_t m = static_cast<int64_t>(st.order.size());
-    constexpr int64_t kRanks = 256;
-    tbb::parallel_for(tbb::blocked_range<int64_t>(0, (m + kRanks - 1) / kRanks),
+    const int64_t n = st.count;
+    tbb::parallel_for(tbb::blocked_range<int64_t>(0, (n + kGrain - 1) / kGrain),
                       [&](const tbb::blocked_range<int64_t>& range) {
-                          Kernels<S>::Backward(g, cam, options, st, pair_grads, range.begin() * kRanks,
-                                               std::min(m, range.end() * kRanks), grads);
+                          Kernels<S>::Backward(g, cam, options, st, pair_grads, range.begin() * kGrain,
+                                               std::min(n, range.end() * kGrain), grads);
                       });
 }
 

@@ -373,26 +373,27 @@ void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const Render
     }
 }
 
-// Sums the pair gradients of visible Gaussians of depth ranks [r_begin, r_end) (pairs in tile order) and chains
-// them back to the parameters (+=). Gaussians whose parameters no longer project as visible (changed since the
-// forward pass) get nothing.
+// Sums the pair gradients of the visible Gaussians among [begin, end) (each one's pairs in tile order) and
+// chains them back to the parameters (+=). Index order keeps the parameter reads and gradient writes
+// sequential; only the pair sums jump (through st.rank). Gaussians whose parameters no longer project as
+// visible (changed since the forward pass) get nothing.
 template <typename L, typename S>
-void BackwardRanks(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
-                   const StateT<S>& st, const S* pair_grads, int64_t r_begin, int64_t r_end, GradsT<S>* grads) {
+void BackwardIndices(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
+                     const StateT<S>& st, const S* pair_grads, int64_t begin, int64_t end, GradsT<S>* grads) {
     const int degree = st.sh_degree;
     const int k_stored = NumShCoeffs(g.sh_degree), k_eval = NumShCoeffs(degree);
     const S near_plane = static_cast<S>(options.near_plane);
-    for (int64_t r0 = r_begin; r0 < r_end; r0 += kLaneCount) {
-        const int n = static_cast<int>(std::min<int64_t>(kLaneCount, r_end - r0));
+    for (int64_t i0 = begin; i0 < end; i0 += kLaneCount) {
+        const int n = static_cast<int>(std::min<int64_t>(kLaneCount, end - i0));
         L g2d[kPairGrads];
         for (auto& x : g2d) x = L(0);
         bool has[kLaneCount] = {};
         bool any = false;
         int64_t idx[kLaneCount];
         for (int l = 0; l < kLaneCount; ++l) {
-            const int64_t r = r0 + std::min(l, n - 1);
-            idx[l] = st.order[r];
-            if (l >= n) continue;
+            idx[l] = i0 + std::min(l, n - 1);
+            if (l >= n || st.status[idx[l]] != kVisible) continue;
+            const int64_t r = st.rank[idx[l]];
             S sums[kPairGrads] = {};
             bool nonzero = false;
             for (int64_t pair = st.pair_offsets[r]; pair < st.pair_offsets[r + 1]; ++pair) {
