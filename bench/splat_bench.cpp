@@ -3,6 +3,7 @@
 // work the kernel schedules) per second and the fraction of the DESIGN.md §4 cost model (2.7 G/s forward,
 // 0.9 G/s forward+backward on 2 AVX2 cores).
 #include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
 #include <sys/resource.h>
 
 #include <Eigen/Core>
@@ -104,9 +105,11 @@ void BM_SplatForward(benchmark::State& state) {
     gh::splat::RenderOptions opt;
     gh::splat::RenderState rs;
     gh::splat::RenderOutput out;  // reused: no per-frame allocation
+    gh::splat::Render(view, cam, opt, &rs, &out);  // once with a state, for the work counters below
     const double cpu0 = ProcessCpuSeconds();
     for (auto _ : state) {
-        gh::splat::Render(view, cam, opt, &rs, &out);
+        // As a viewer or gsrender renders: no RenderState (nothing kept for a backward pass).
+        gh::splat::Render(view, cam, opt, nullptr, &out);
         benchmark::DoNotOptimize(out.rgb.data());
     }
     state.counters["cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) / double(state.iterations());
@@ -156,6 +159,73 @@ void BM_SplatForwardBackward(benchmark::State& state) {
         benchmark::Counter(evals / 0.9e9, benchmark::Counter::kIsIterationInvariantRate);
     state.counters["fps"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
 }
+
+// One SDS iteration's renderer work (seed 000: 8 fixed cameras evenly on a circle of radius 3 around the body):
+// 8 views at 512², forward + backward, through RenderViews / RenderViewsBackward. Arg: Gaussians.
+void BM_SplatViews8ForwardBackward(benchmark::State& state) {
+    const auto& cloud = Body(state.range(0));
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+    for (int64_t i = 0; i < cloud.size(); ++i) {
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = std::min(lo[k], double(cloud.means[i * 3 + k]));
+            hi[k] = std::max(hi[k], double(cloud.means[i * 3 + k]));
+        }
+    }
+    const std::vector<Camera> cams = gh::splat::OrbitCameras(8, 0.0, 3.0, 0.5 * (lo + hi), 40.0, 512, 512);
+    const gh::splat::GaussianView view = gh::splat::ViewOf(cloud);
+    gh::splat::RenderOptions opt;
+    std::vector<gh::splat::RenderGradients> g(cams.size());
+    std::mt19937 rng(0);
+    std::normal_distribution<float> n(0.f, 1.f);
+    for (auto& gv : g) {
+        gv.rgb.resize(512 * 512 * 3);
+        for (auto& x : gv.rgb) x = n(rng);
+    }
+    gh::splat::ViewBatch batch;
+    gh::splat::GaussianGradients grads;
+    const double cpu0 = ProcessCpuSeconds();
+    for (auto _ : state) {
+        gh::splat::RenderViews(view, cams, opt, &batch);
+        gh::splat::RenderViewsBackward(view, cams, opt, g, &batch, &grads);
+        benchmark::DoNotOptimize(grads.means.data());
+    }
+    state.counters["cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0) / double(state.iterations());
+    state.counters["gaussians"] = static_cast<double>(cloud.size());
+    state.counters["width"] = 512;
+    state.counters["height"] = 512;
+    state.counters["views"] = 8;
+}
+BENCHMARK(BM_SplatViews8ForwardBackward)->Arg(6890)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Backward pass alone on one thread (the per-core comparison with a serial peer kernel): the forward runs once
+// outside the timing. Args: Gaussians, size.
+void BM_SplatBackwardOneThread(benchmark::State& state) {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    const auto& cloud = Body(state.range(0));
+    const Camera cam = BodyCamera(cloud, static_cast<int>(state.range(1)), false);
+    const gh::splat::GaussianView view = gh::splat::ViewOf(cloud);
+    gh::splat::RenderOptions opt;
+    gh::splat::RenderState rs;
+    gh::splat::RenderOutput out;
+    gh::splat::Render(view, cam, opt, &rs, &out);
+    gh::splat::RenderGradients g;
+    std::mt19937 rng(0);
+    std::normal_distribution<float> n(0.f, 1.f);
+    g.rgb.resize(out.rgb.size());
+    for (auto& x : g.rgb) x = n(rng);
+    g.alpha.assign(out.alpha.size(), 0.1f);
+    gh::splat::GaussianGradients grads;
+    grads.Resize(cloud.size(), cloud.sh_degree);
+    for (auto _ : state) {
+        gh::splat::RenderBackward(view, cam, opt, rs, g, &grads);
+        benchmark::DoNotOptimize(grads.means.data());
+    }
+    state.counters["gaussians"] = static_cast<double>(cloud.size());
+    state.counters["width"] = cam.width;
+    state.counters["height"] = cam.height;
+    state.counters["threads"] = 1;
+}
+BENCHMARK(BM_SplatBackwardOneThread)->Args({100000, 512})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void Cases(benchmark::internal::Benchmark* b) {
     for (int64_t count : {6890, 100000}) {

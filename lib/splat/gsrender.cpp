@@ -246,15 +246,19 @@ GsrenderResult RunGsrender(const GsrenderOptions& o) {
     ropt.sh_degree = o.sh_degree;
     const GaussianView view = ViewOf(cloud);
 
+    ropt.depth_outputs = o.write_exr;  // D and ED go only to the EXR files
+
     cli::Progress progress("rendering", static_cast<int64_t>(cameras.size()), "views");
+    RenderOutput out;  // one set of buffers for every view
     for (size_t i = 0; i < cameras.size(); ++i) {
         Camera& cam = cameras[i];
         cam.name = stems[i];
-        RenderOutput out = Render(view, cam, ropt);
+        Render(view, cam, ropt, nullptr, &out);
         const int w = cam.width, h = cam.height;
         const size_t n = static_cast<size_t>(w) * h;
+        const size_t n_depth = o.write_exr ? n : 0;
         if (out.width != w || out.height != h || out.rgb.size() != 3 * n || out.alpha.size() != n ||
-            out.depth.size() != n || out.depth_expected.size() != n) {
+            out.depth.size() != n_depth || out.depth_expected.size() != n_depth) {
             throw Error("internal error: the renderer returned images of the wrong size for view " +
                         stems[i]);
         }

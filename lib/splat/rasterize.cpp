@@ -18,10 +18,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
-#include <stdexcept>
 #include <string>
 #include <type_traits>
 
+#include "io/error.h"
 #include "splat/rasterize_internal.h"
 #include "splat/sh.h"
 
@@ -215,8 +215,8 @@ void RenderBackward(const GaussianView& gaussians, const Camera& camera, const R
     auto pick = [&](const std::vector<float>& v, size_t channels, const char* name) -> const float* {
         if (v.empty()) return nullptr;
         if (v.size() != pixels * channels) {
-            throw std::invalid_argument(std::string("RenderBackward: gradient image '") + name +
-                                        "' has the wrong size");
+            throw Error(std::string("RenderBackward: gradient image '") + name + "' has " +
+                        std::to_string(v.size()) + " values, expected " + std::to_string(pixels * channels));
         }
         return v.data();
     };
@@ -237,6 +237,55 @@ void RenderBackward(const GaussianView& gaussians, const Camera& camera, const R
     grads->quats.swap(out.quats);
     grads->opacities.swap(out.opacities);
     grads->sh.swap(out.sh);
+}
+
+void RenderViews(const GaussianView& gaussians, const std::vector<Camera>& cameras, const RenderOptions& options,
+                 ViewBatch* batch) {
+    batch->states.resize(cameras.size());
+    batch->outputs.resize(cameras.size());
+    tbb::parallel_for(size_t{0}, cameras.size(), [&](size_t v) {
+        Render(gaussians, cameras[v], options, &batch->states[v], &batch->outputs[v]);
+    });
+}
+
+void RenderViewsBackward(const GaussianView& gaussians, const std::vector<Camera>& cameras,
+                         const RenderOptions& options, const std::vector<RenderGradients>& grad_outputs,
+                         ViewBatch* batch, GaussianGradients* grads) {
+    const size_t views = cameras.size();
+    if (grad_outputs.size() != views || batch->states.size() != views) {
+        throw Error("RenderViewsBackward: " + std::to_string(views) + " cameras but " +
+                    std::to_string(grad_outputs.size()) + " gradient images and " +
+                    std::to_string(batch->states.size()) + " rendered views");
+    }
+    const int64_t n = std::max<int64_t>(gaussians.count, 0);
+    if (grads->means.empty()) grads->Resize(n, gaussians.sh_degree);
+    batch->view_grads.resize(views);
+    tbb::parallel_for(size_t{0}, views, [&](size_t v) {
+        GaussianGradients& g = batch->view_grads[v];
+        if (g.means.size() != static_cast<size_t>(n) * 3) {
+            g.Resize(n, gaussians.sh_degree);
+        } else {
+            for (auto* a : {&g.means, &g.log_scales, &g.quats, &g.opacities, &g.sh}) {
+                std::fill(a->begin(), a->end(), 0.f);
+            }
+        }
+        RenderBackward(gaussians, cameras[v], options, batch->states[v], grad_outputs[v], &g);
+    });
+    // Ordered sum over views, in parallel over parameters.
+    auto sum = [&](std::vector<float> GaussianGradients::*member) {
+        std::vector<float>& dst = grads->*member;
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, dst.size(), 16384), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t v = 0; v < views; ++v) {
+                const std::vector<float>& src = batch->view_grads[v].*member;
+                for (size_t i = r.begin(); i < r.end(); ++i) dst[i] += src[i];
+            }
+        });
+    };
+    sum(&GaussianGradients::means);
+    sum(&GaussianGradients::log_scales);
+    sum(&GaussianGradients::quats);
+    sum(&GaussianGradients::opacities);
+    sum(&GaussianGradients::sh);
 }
 
 }  // namespace gh::splat

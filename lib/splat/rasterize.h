@@ -94,4 +94,24 @@ struct GaussianGradients {
 void RenderBackward(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
                     const RenderState& state, const RenderGradients& grad_output, GaussianGradients* grads);
 
+// ---- Several views of one Gaussian set (sdsrefine's views per iteration, evalfid's CLIP-S orbit) ----
+
+// Buffers for a batch of views, reused across iterations (nothing is allocated once sizes settle).
+struct ViewBatch {
+    std::vector<RenderState> states;              // one per view, for RenderViewsBackward
+    std::vector<RenderOutput> outputs;            // one per view
+    std::vector<GaussianGradients> view_grads;    // scratch: each view's gradients before the ordered sum
+};
+
+// Renders every camera (views in parallel, each as Render would: the same images bit for bit).
+void RenderViews(const GaussianView& gaussians, const std::vector<Camera>& cameras, const RenderOptions& options,
+                 ViewBatch* batch);
+
+// Back-propagates grad_outputs[v] through view v of the last RenderViews and accumulates (+=) the sum over
+// views into `grads` (resized, zero-filled, if empty). Views run in parallel into their own buffers and are
+// summed in view order, so the result does not depend on the thread count.
+void RenderViewsBackward(const GaussianView& gaussians, const std::vector<Camera>& cameras,
+                         const RenderOptions& options, const std::vector<RenderGradients>& grad_outputs,
+                         ViewBatch* batch, GaussianGradients* grads);
+
 }  // namespace gh::splat

@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 
+#include "io/error.h"
 #include "reference_renderer.h"
 
 namespace gh::splat {
@@ -352,6 +353,76 @@ TEST(RasterizeTest, DeterministicForAnyThreadCount) {
             EXPECT_TRUE(SameBits(grads.sh, first_grads.sh)) << threads;
         }
     }
+}
+
+// A reused RenderOutput (the buffers of a previous, larger frame) gives the same bits as a fresh one, and
+// depth_outputs = false leaves the depth images empty without changing rgb/alpha.
+TEST(RasterizeTest, ReusedOutputAndOptionalDepth) {
+    const Camera big = testing::MakeCamera(90, 70, 1.0, 31), cam = testing::MakeCamera(61, 43, 1.0, 32);
+    const FloatScene s = testing::ToFloat(testing::MakeSyntheticSplats(200, 1, 8, cam));
+    RenderOptions opt;
+    const RenderOutput fresh = Render(s.view(), cam, opt);
+    RenderOutput reused;
+    Render(s.view(), big, opt, nullptr, &reused);
+    Render(s.view(), cam, opt, nullptr, &reused);
+    EXPECT_EQ(reused.width, 61);
+    EXPECT_TRUE(SameBits(reused.rgb, fresh.rgb));
+    EXPECT_TRUE(SameBits(reused.alpha, fresh.alpha));
+    EXPECT_TRUE(SameBits(reused.depth, fresh.depth));
+    EXPECT_TRUE(SameBits(reused.depth_expected, fresh.depth_expected));
+    opt.depth_outputs = false;
+    Render(s.view(), cam, opt, nullptr, &reused);
+    EXPECT_TRUE(reused.depth.empty() && reused.depth_expected.empty());
+    EXPECT_TRUE(SameBits(reused.rgb, fresh.rgb));
+}
+
+// RenderViews renders each view exactly as Render does; RenderViewsBackward sums the views' gradients in view
+// order, whatever the thread count.
+TEST(RasterizeTest, ViewBatchMatchesSingleViews) {
+    const Camera base = testing::MakeCamera(64, 48, 1.0, 41);
+    const FloatScene s = testing::ToFloat(testing::MakeSyntheticSplats(300, 2, 9, base));
+    std::vector<Camera> cams;
+    for (int v = 0; v < 5; ++v) cams.push_back(testing::MakeCamera(64 + 3 * v, 48, 1.0, 50 + v));
+    RenderOptions opt;
+    std::vector<RenderGradients> g(cams.size());
+    GaussianGradients expected;
+    for (size_t v = 0; v < cams.size(); ++v) {
+        RenderState st;
+        const RenderOutput out = Render(s.view(), cams[v], opt, &st);
+        g[v].rgb.resize(out.rgb.size());
+        for (size_t i = 0; i < g[v].rgb.size(); ++i) g[v].rgb[i] = std::cos(0.11f * i + v);
+        g[v].alpha.assign(out.alpha.size(), 0.05f * v);
+        GaussianGradients one;
+        RenderBackward(s.view(), cams[v], opt, st, g[v], &one);
+        if (expected.means.empty()) expected.Resize(s.view().count, s.view().sh_degree);
+        for (size_t i = 0; i < one.means.size(); ++i) expected.means[i] += one.means[i];
+        for (size_t i = 0; i < one.sh.size(); ++i) expected.sh[i] += one.sh[i];
+        for (size_t i = 0; i < one.opacities.size(); ++i) expected.opacities[i] += one.opacities[i];
+    }
+    for (int threads : {1, 2, 0}) {
+        std::unique_ptr<tbb::global_control> limit;
+        if (threads > 0) {
+            limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
+        }
+        ViewBatch batch;
+        RenderViews(s.view(), cams, opt, &batch);
+        ASSERT_EQ(batch.outputs.size(), cams.size());
+        for (size_t v = 0; v < cams.size(); ++v) {
+            const RenderOutput single = Render(s.view(), cams[v], opt);
+            EXPECT_TRUE(SameBits(batch.outputs[v].rgb, single.rgb)) << v;
+            EXPECT_TRUE(SameBits(batch.outputs[v].depth_expected, single.depth_expected)) << v;
+        }
+        GaussianGradients grads;
+        RenderViewsBackward(s.view(), cams, opt, g, &batch, &grads);
+        EXPECT_TRUE(SameBits(grads.means, expected.means)) << threads;
+        EXPECT_TRUE(SameBits(grads.sh, expected.sh)) << threads;
+        EXPECT_TRUE(SameBits(grads.opacities, expected.opacities)) << threads;
+    }
+    std::vector<RenderGradients> too_few(2);
+    GaussianGradients grads;
+    ViewBatch batch;
+    RenderViews(s.view(), cams, opt, &batch);
+    EXPECT_THROW(RenderViewsBackward(s.view(), cams, opt, too_few, &batch, &grads), Error);
 }
 
 }  // namespace
