@@ -22,7 +22,7 @@ NAMES["BM_MiniLmEncodeBatch"] = ("minilm_encode_batch32", {"text": "short", "tok
 
 # BM_Fid/<n>/<dim> → fid (two sets of n × dim features, library only); moments = one set's covariance,
 # distance = the symmetric-form square root and FID from given moments.
-for _n, _d in ((10000, 512),):
+for _n, _d in ((10000, 512), (50000, 2048)):
     NAMES[f"BM_Fid/{_n}/{_d}"] = ("fid", {"n": _n, "dim": _d})
 for _n, _d in ((10000, 512), (10000, 2048)):
     NAMES[f"BM_FidMoments/{_n}/{_d}"] = ("fid_moments", {"n": _n, "dim": _d})

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,10 @@ namespace {
 constexpr int64_t kRowsPerBlock = 512;
 constexpr int64_t kMaxChunks = 8;
 constexpr int64_t kColsPerTask = 128;
+// The Gram update's panel depth (rows packed at a time; a kPanelRows × gram_tile_cols strip stays in L1) and
+// the lower triangle's row blocks handed to the cores (kTilesPerBlock register tiles tall, in L2).
+constexpr int64_t kPanelRows = 384;
+constexpr int64_t kTilesPerBlock = 12;
 
 // Aᵀ·B for d×d A, B, in fixed column blocks in parallel (Eigen's GEMM is single-threaded without OpenMP).
 Eigen::MatrixXd ProductTn(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
@@ -40,24 +46,52 @@ Moments ComputeMoments(const RowMatrixXd& x) {
     if (n < 2) throw Error("FID needs at least 2 samples per set, got " + std::to_string(n));
     Moments m;
     m.count = n;
-    m.mean = x.colwise().sum().transpose() / static_cast<double>(n);
+    // Mean: fixed row chunks summed in parallel, then added in chunk order.
+    {
+        const int64_t chunks = std::min<int64_t>(kMaxChunks, (n + kRowsPerBlock - 1) / kRowsPerBlock);
+        std::vector<Eigen::VectorXd> partial(static_cast<size_t>(chunks));
+        tbb::parallel_for(int64_t{0}, chunks, [&](int64_t c) {
+            const int64_t r0 = n * c / chunks, r1 = n * (c + 1) / chunks;
+            Eigen::VectorXd& sum = partial[static_cast<size_t>(c)];
+            sum = Eigen::VectorXd::Zero(d);
+            for (int64_t r = r0; r < r1; ++r) sum += x.row(r).transpose();  // rows in order, contiguous
+        });
+        m.mean = partial[0];
+        for (int64_t c = 1; c < chunks; ++c) m.mean += partial[static_cast<size_t>(c)];
+        m.mean /= static_cast<double>(n);
+    }
 
-    // Two passes (mean, then centred products) so large offsets do not cancel catastrophically.
-    const int64_t blocks = (n + kRowsPerBlock - 1) / kRowsPerBlock;
-    const int64_t chunks = std::min(kMaxChunks, blocks);
-    std::vector<Eigen::MatrixXd> partial(static_cast<size_t>(chunks));
+    // Two passes (mean, then centred products) so large offsets do not cancel catastrophically. Each panel of
+    // kPanelRows centred rows is packed once into the kernel's strips, then the lower triangle's row blocks
+    // take their rank-kc update in parallel; every entry sums its rows in one fixed order (panels in turn,
+    // rows in turn inside the register tile), so the bits do not depend on the thread count.
     const kernels::Table& k = kernels::Best();
-    tbb::parallel_for(int64_t{0}, chunks, [&](int64_t c) {
-        Eigen::MatrixXd& acc = partial[static_cast<size_t>(c)];
-        acc = Eigen::MatrixXd::Zero(d, d);
-        for (int64_t b = c; b < blocks; b += chunks) {
-            const int64_t r0 = b * kRowsPerBlock, nr = std::min(kRowsPerBlock, n - r0);
-            k.accumulate_gram(x.data() + r0 * d, nr, d, m.mean.data(), acc.data());
-        }
-    });
-    m.cov = std::move(partial[0]);
-    for (int64_t c = 1; c < chunks; ++c) m.cov += partial[static_cast<size_t>(c)];
-    m.cov = m.cov.selfadjointView<Eigen::Lower>();
+    const int64_t strip = k.gram_strip, tile = k.gram_tile_rows;
+    const int64_t padded = (d + tile - 1) / tile * tile;
+    const int64_t block = kTilesPerBlock * tile, blocks = (d + block - 1) / block;
+    std::unique_ptr<double, decltype(&std::free)> packed(
+        static_cast<double*>(std::aligned_alloc(64, static_cast<size_t>(padded * kPanelRows) * sizeof(double))),
+        &std::free);
+    if (!packed) throw Error("FID: out of memory for a " + std::to_string(d) + "-wide panel");
+    Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(d, d);
+    const double* mean = m.mean.data();
+    for (int64_t r0 = 0; r0 < n; r0 += kPanelRows) {
+        const int64_t kc = std::min(kPanelRows, n - r0);
+        double* p = packed.get();
+        tbb::parallel_for(int64_t{0}, padded / strip, [&](int64_t s) {
+            double* out = p + s * kc * strip;
+            const int64_t c0 = s * strip, width = std::min(strip, d - c0);
+            for (int64_t r = 0; r < kc; ++r, out += strip) {
+                const double* row = x.data() + (r0 + r) * d + c0;
+                for (int64_t l = 0; l < width; ++l) out[l] = row[l] - mean[c0 + l];
+                for (int64_t l = std::max<int64_t>(width, 0); l < strip; ++l) out[l] = 0.0;
+            }
+        });
+        tbb::parallel_for(int64_t{0}, blocks, [&](int64_t b) {
+            k.gram_panel(p, kc, d, b * block, std::min(d, (b + 1) * block), acc.data());
+        });
+    }
+    m.cov = acc.selfadjointView<Eigen::Lower>();
     m.cov /= static_cast<double>(n - 1);
     return m;
 }

@@ -11,8 +11,15 @@ namespace gh::eval::kernels {
 
 struct Table {
     const char* isa;
-    // acc (d×d, lower triangle) += (X − 1 meanᵀ)ᵀ (X − 1 meanᵀ) for the `rows` rows of X (row-major, d wide).
-    void (*accumulate_gram)(const double* x, int64_t rows, int64_t d, const double* mean, double* acc);
+    // The Gram kernel's layout: a panel P (kc rows × d columns, padded with zero columns to a multiple of
+    // gram_tile_rows) is packed in strips of gram_strip columns, each strip kc×gram_strip contiguous and
+    // 64-byte aligned (row r's gram_strip values at r·gram_strip).
+    int gram_strip;
+    int gram_tile_rows;
+    int gram_tile_cols;
+    // acc (d×d column-major; rows i0 ≤ i < i1 of its lower triangle, i0 a multiple of gram_tile_rows)
+    // += Pᵀ P. Entries just above the diagonal inside a diagonal tile are written too (ignore them).
+    void (*gram_panel)(const double* packed, int64_t kc, int64_t d, int64_t i0, int64_t i1, double* acc);
     // out[:, c0 : c0+nc] = Aᵀ · B[:, c0 : c0+nc] for d×d A, B and out.
     void (*product_tn)(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out);
     // Eigenvalues (ascending) of the symmetric d×d `a`; false when the solver did not converge.

@@ -14,23 +14,94 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
+#include <immintrin.h>
+
+#include <algorithm>
+
 #include "eval/fid_kernels.h"
 
 namespace gh::eval::kernels {
 namespace {
 
 using Index = Eigen::Index;
-using RowMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
 using ColMap = Eigen::Map<const Eigen::MatrixXd>;
 using OutMap = Eigen::Map<Eigen::MatrixXd>;
 
-void AccumulateGram(const double* x, int64_t rows, int64_t d, const double* mean, double* acc) {
-    const RowMap xs(x, static_cast<Index>(rows), static_cast<Index>(d));
-    const Eigen::Map<const Eigen::RowVectorXd> mu(mean, static_cast<Index>(d));
-    // Centre into a column-major d×rows block so the rank-k update reads it contiguously.
-    const Eigen::MatrixXd centred = (xs.rowwise() - mu).transpose();
-    OutMap out(acc, static_cast<Index>(d), static_cast<Index>(d));
-    out.selfadjointView<Eigen::Lower>().rankUpdate(centred);
+// Register tile of the Gram kernel: kMr vectors of kLanes rows × kNr columns of accumulators (24×8 in 24 zmm
+// registers, 12×4 in 12 ymm, 4×4 in 8 xmm), fed by one vector load per kLanes rows and one broadcast per column.
+#if defined(__AVX512F__)
+constexpr int kLanes = 8, kMr = 3, kNr = 8;
+#elif defined(__AVX2__)
+constexpr int kLanes = 4, kMr = 3, kNr = 4;
+#else
+constexpr int kLanes = 2, kMr = 2, kNr = 4;
+#endif
+static_assert(kNr % kLanes == 0, "a tile's columns come from whole strips");
+constexpr int kTileRows = kMr * kLanes;
+typedef double Vec __attribute__((vector_size(kLanes * sizeof(double))));
+typedef double VecU __attribute__((vector_size(kLanes * sizeof(double)), aligned(sizeof(double))));
+
+// A broadcast straight from memory (a load-port µop; `Vec{} + x` would add a vaddsd and a shuffle per column).
+inline Vec Splat(const double* x) {
+#if defined(__AVX512F__)
+    return (Vec)_mm512_set1_pd(*x);
+#elif defined(__AVX2__)
+    return (Vec)_mm256_broadcast_sd(x);
+#else
+    return Vec{*x, *x};
+#endif
+}
+
+inline Vec MulAdd(Vec a, Vec b, Vec c) {
+#if defined(__AVX512F__)
+    return (Vec)_mm512_fmadd_pd((__m512d)a, (__m512d)b, (__m512d)c);
+#elif defined(__FMA__)
+    return (Vec)_mm256_fmadd_pd((__m256d)a, (__m256d)b, (__m256d)c);
+#else
+    return a * b + c;
+#endif
+}
+
+// acc[i : i+kTileRows, j : j+kNr] += Σ_r P[r, i…]ᵀ P[r, j…] over the kc packed rows; P's columns are stored in
+// strips of kLanes columns, each strip kc×kLanes contiguous (row r's kLanes values at r·kLanes).
+inline void GramTile(const double* packed, int64_t kc, int64_t d, int64_t i, int64_t j, double* acc) {
+    const int64_t strip = kc * kLanes;
+    const double* a = packed + (i / kLanes) * strip;
+    const double* b = packed + (j / kLanes) * strip;
+    Vec c[kMr][kNr] = {};
+    for (int64_t r = 0; r < kc; ++r) {
+        Vec av[kMr];
+        for (int m = 0; m < kMr; ++m) av[m] = *reinterpret_cast<const Vec*>(a + m * strip + r * kLanes);
+        for (int n = 0; n < kNr; ++n) {
+            const Vec bv = Splat(b + (n / kLanes) * strip + r * kLanes + n % kLanes);
+            for (int m = 0; m < kMr; ++m) c[m][n] = MulAdd(av[m], bv, c[m][n]);
+        }
+    }
+    if (i + kTileRows <= d && j + kNr <= d) {
+        for (int n = 0; n < kNr; ++n) {
+            double* col = acc + (j + n) * d + i;
+            for (int m = 0; m < kMr; ++m) {
+                VecU* out = reinterpret_cast<VecU*>(col + m * kLanes);
+                *out = *out + c[m][n];
+            }
+        }
+        return;
+    }
+    for (int n = 0; n < kNr && j + n < d; ++n) {
+        for (int m = 0; m < kMr; ++m) {
+            for (int l = 0; l < kLanes && i + m * kLanes + l < d; ++l) acc[(j + n) * d + i + m * kLanes + l] += c[m][n][l];
+        }
+    }
+}
+
+void GramPanel(const double* packed, int64_t kc, int64_t d, int64_t i0, int64_t i1, double* acc) {
+    // Column strips outermost so one kc×kNr strip of P stays in L1 across the row block's tiles (which stay
+    // in L2); tiles wholly above the diagonal are skipped.
+    for (int64_t j = 0; j < std::min(i1, d); j += kNr) {
+        for (int64_t i = std::max(i0, j / kTileRows * kTileRows); i < i1; i += kTileRows) {
+            GramTile(packed, kc, d, i, j, acc);
+        }
+    }
 }
 
 void ProductTn(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out) {
@@ -100,8 +171,9 @@ void SemidefiniteFactor(const double* a, int64_t d, double* b, double* min_pivot
 }  // namespace
 
 const Table& GH_FID_TABLE() {
-    static const Table table{GH_FID_ISA_NAME, AccumulateGram,     ProductTn, SymmetricEigenvalues,
-                             SingularValues,  Cholesky,          SemidefiniteFactor};
+    static const Table table{GH_FID_ISA_NAME, kLanes,   kTileRows,           kNr,
+                             GramPanel,       ProductTn, SymmetricEigenvalues, SingularValues,
+                             Cholesky,        SemidefiniteFactor};
     return table;
 }
 
