@@ -1,6 +1,7 @@
 #include "eval/fid.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <cmath>
@@ -26,15 +27,53 @@ constexpr int64_t kColsPerTask = 128;
 constexpr int64_t kPanelRows = 384;
 constexpr int64_t kTilesPerBlock = 12;
 
-// Aᵀ·B for d×d A, B, in fixed column blocks in parallel (Eigen's GEMM is single-threaded without OpenMP).
-Eigen::MatrixXd ProductTn(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+// The lower triangle of (X − 1 meanᵀ)ᵀ (X − 1 meanᵀ) for row-major X (n×d; mean may be null). Each panel of
+// kPanelRows centred rows is packed once into the kernel's strips, then the lower triangle's row blocks take
+// their rank-kc update in parallel; every entry sums its rows in one fixed order (panels in turn, rows in turn
+// inside the register tile), so the bits do not depend on the thread count.
+Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* mean) {
+    const kernels::Table& k = kernels::Best();
+    const int64_t strip = k.gram_strip, tile = k.gram_tile_rows;
+    const int64_t padded = (d + tile - 1) / tile * tile;
+    const int64_t block = kTilesPerBlock * tile, blocks = (d + block - 1) / block;
+    std::unique_ptr<double, decltype(&std::free)> packed(
+        static_cast<double*>(std::aligned_alloc(64, static_cast<size_t>(padded * kPanelRows) * sizeof(double))),
+        &std::free);
+    if (!packed) throw Error("FID: out of memory for a " + std::to_string(d) + "-wide panel");
+    Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(d, d);
+    for (int64_t r0 = 0; r0 < n; r0 += kPanelRows) {
+        const int64_t kc = std::min(kPanelRows, n - r0);
+        double* p = packed.get();
+        tbb::parallel_for(int64_t{0}, padded / strip, [&](int64_t s) {
+            double* out = p + s * kc * strip;
+            const int64_t c0 = s * strip, width = std::max<int64_t>(0, std::min(strip, d - c0));
+            for (int64_t r = 0; r < kc; ++r, out += strip) {
+                const double* row = x + (r0 + r) * d + c0;
+                if (mean) {
+                    for (int64_t l = 0; l < width; ++l) out[l] = row[l] - mean[c0 + l];
+                } else {
+                    for (int64_t l = 0; l < width; ++l) out[l] = row[l];
+                }
+                for (int64_t l = width; l < strip; ++l) out[l] = 0.0;
+            }
+        });
+        tbb::parallel_for(int64_t{0}, blocks, [&](int64_t b) {
+            k.gram_panel(p, kc, d, b * block, std::min(d, (b + 1) * block), acc.data());
+        });
+    }
+    return acc;
+}
+
+// Aᵀ·B for d×d A, B, in fixed column blocks in parallel (Eigen's GEMM is single-threaded without OpenMP);
+// `lower` when A is lower triangular (Aᵀ upper: a third of the work is skipped).
+Eigen::MatrixXd ProductTn(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, bool lower = false) {
     const int64_t d = a.cols();
     Eigen::MatrixXd out(d, d);
     const int64_t tasks = (d + kColsPerTask - 1) / kColsPerTask;
     const kernels::Table& k = kernels::Best();
     tbb::parallel_for(int64_t{0}, tasks, [&](int64_t t) {
         const int64_t c0 = t * kColsPerTask, nc = std::min(kColsPerTask, d - c0);
-        k.product_tn(a.data(), b.data(), d, c0, nc, out.data());
+        k.product_tn(a.data(), b.data(), d, c0, nc, out.data(), lower);
     });
     return out;
 }
@@ -61,36 +100,8 @@ Moments ComputeMoments(const RowMatrixXd& x) {
         m.mean /= static_cast<double>(n);
     }
 
-    // Two passes (mean, then centred products) so large offsets do not cancel catastrophically. Each panel of
-    // kPanelRows centred rows is packed once into the kernel's strips, then the lower triangle's row blocks
-    // take their rank-kc update in parallel; every entry sums its rows in one fixed order (panels in turn,
-    // rows in turn inside the register tile), so the bits do not depend on the thread count.
-    const kernels::Table& k = kernels::Best();
-    const int64_t strip = k.gram_strip, tile = k.gram_tile_rows;
-    const int64_t padded = (d + tile - 1) / tile * tile;
-    const int64_t block = kTilesPerBlock * tile, blocks = (d + block - 1) / block;
-    std::unique_ptr<double, decltype(&std::free)> packed(
-        static_cast<double*>(std::aligned_alloc(64, static_cast<size_t>(padded * kPanelRows) * sizeof(double))),
-        &std::free);
-    if (!packed) throw Error("FID: out of memory for a " + std::to_string(d) + "-wide panel");
-    Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(d, d);
-    const double* mean = m.mean.data();
-    for (int64_t r0 = 0; r0 < n; r0 += kPanelRows) {
-        const int64_t kc = std::min(kPanelRows, n - r0);
-        double* p = packed.get();
-        tbb::parallel_for(int64_t{0}, padded / strip, [&](int64_t s) {
-            double* out = p + s * kc * strip;
-            const int64_t c0 = s * strip, width = std::min(strip, d - c0);
-            for (int64_t r = 0; r < kc; ++r, out += strip) {
-                const double* row = x.data() + (r0 + r) * d + c0;
-                for (int64_t l = 0; l < width; ++l) out[l] = row[l] - mean[c0 + l];
-                for (int64_t l = std::max<int64_t>(width, 0); l < strip; ++l) out[l] = 0.0;
-            }
-        });
-        tbb::parallel_for(int64_t{0}, blocks, [&](int64_t b) {
-            k.gram_panel(p, kc, d, b * block, std::min(d, (b + 1) * block), acc.data());
-        });
-    }
+    // Two passes (mean, then centred products) so large offsets do not cancel catastrophically.
+    const Eigen::MatrixXd acc = GramLower(x.data(), n, d, m.mean.data());
     m.cov = acc.selfadjointView<Eigen::Lower>();
     m.cov /= static_cast<double>(n - 1);
     return m;
@@ -101,6 +112,7 @@ namespace {
 // A square-root factor B of a covariance (B Bᵀ = Σ up to rounding) and how far Σ is from semi-definite.
 struct Factor {
     Eigen::MatrixXd b;
+    bool lower = false;     // B is Cholesky's lower-triangular L (else Pᵀ L √D)
     bool negative = false;  // a pivot below zero beyond rounding: Σ is not PSD
 };
 
@@ -109,7 +121,8 @@ Factor FactorCovariance(const Eigen::MatrixXd& sigma) {
     const int64_t d = sigma.rows();
     Factor f;
     f.b.resize(d, d);
-    if (k.cholesky(sigma.data(), d, f.b.data())) return f;
+    f.lower = k.cholesky(sigma.data(), d, f.b.data());
+    if (f.lower) return f;
     double lo = 0, hi = 0;
     k.semidefinite_factor(sigma.data(), d, f.b.data(), &lo, &hi);
     f.negative = lo < -64.0 * static_cast<double>(d) * std::numeric_limits<double>::epsilon() * std::abs(hi);
@@ -135,14 +148,15 @@ double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd
                             double* imaginary, SqrtMethod method, bool* used_singular_values) {
     const kernels::Table& k = kernels::Best();
     const int64_t d = sigma1.rows();
-    const Factor f1 = FactorCovariance(sigma1), f2 = FactorCovariance(sigma2);
+    Factor f1, f2;
+    tbb::parallel_invoke([&] { f1 = FactorCovariance(sigma1); }, [&] { f2 = FactorCovariance(sigma2); });
     if (imaginary) {
         *imaginary = f2.negative ? ImaginaryPart(sigma2, f1.b) : f1.negative ? ImaginaryPart(sigma1, f2.b) : 0.0;
     }
-    const Eigen::MatrixXd m = ProductTn(f2.b, f1.b);  // M = B2ᵀ B1
+    // Mᵀ = B1ᵀ B2 in column-major storage is M = B2ᵀ B1 row-major: the rows the Gram kernel takes for Mᵀ M.
+    const Eigen::MatrixXd mt = ProductTn(f1.b, f2.b, f1.lower);
     if (method == SqrtMethod::kEigenvalues || (method == SqrtMethod::kAuto && d > kExactUpToDim)) {
-        Eigen::MatrixXd c = ProductTn(m, m);
-        c = 0.5 * (c + c.transpose()).eval();
+        const Eigen::MatrixXd c = GramLower(mt.data(), d, d, nullptr);  // lower triangle: all the solver reads
         Eigen::VectorXd mu(d);
         if (!k.symmetric_eigenvalues(c.data(), d, mu.data())) throw Error("FID: eigenvalue solver failed");
         const double trace = mu.cwiseMax(0.0).cwiseSqrt().sum();
@@ -163,7 +177,7 @@ double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd
         }
     }
     Eigen::VectorXd sigma(d);
-    if (!k.singular_values(m.data(), d, sigma.data())) throw Error("FID: singular value solver failed");
+    if (!k.singular_values(mt.data(), d, sigma.data())) throw Error("FID: singular value solver failed");
     if (used_singular_values) *used_singular_values = true;
     return sigma.sum();
 }

@@ -20,8 +20,9 @@ struct Table {
     // acc (d×d column-major; rows i0 ≤ i < i1 of its lower triangle, i0 a multiple of gram_tile_rows)
     // += Pᵀ P. Entries just above the diagonal inside a diagonal tile are written too (ignore them).
     void (*gram_panel)(const double* packed, int64_t kc, int64_t d, int64_t i0, int64_t i1, double* acc);
-    // out[:, c0 : c0+nc] = Aᵀ · B[:, c0 : c0+nc] for d×d A, B and out.
-    void (*product_tn)(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out);
+    // out[:, c0 : c0+nc] = Aᵀ · B[:, c0 : c0+nc] for d×d A, B and out; `lower`: A is lower triangular.
+    void (*product_tn)(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out,
+                       bool lower);
     // Eigenvalues (ascending) of the symmetric d×d `a`; false when the solver did not converge.
     bool (*symmetric_eigenvalues)(const double* a, int64_t d, double* values);
     // Singular values (ascending) of the d×d `a`, to an absolute accuracy of a small multiple of ε‖a‖

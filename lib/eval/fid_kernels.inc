@@ -104,12 +104,17 @@ void GramPanel(const double* packed, int64_t kc, int64_t d, int64_t i0, int64_t 
     }
 }
 
-void ProductTn(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out) {
+void ProductTn(const double* a, const double* b, int64_t d, int64_t c0, int64_t nc, double* out, bool lower) {
     const Index n = static_cast<Index>(d);
     const ColMap am(a, n, n), bm(b, n, n);
     OutMap o(out, n, n);
-    o.middleCols(static_cast<Index>(c0), static_cast<Index>(nc)).noalias() =
-        am.transpose() * bm.middleCols(static_cast<Index>(c0), static_cast<Index>(nc));
+    const auto cols = bm.middleCols(static_cast<Index>(c0), static_cast<Index>(nc));
+    auto dst = o.middleCols(static_cast<Index>(c0), static_cast<Index>(nc));
+    if (lower) {
+        dst.noalias() = am.transpose().template triangularView<Eigen::Upper>() * cols;
+    } else {
+        dst.noalias() = am.transpose() * cols;
+    }
 }
 
 bool SymmetricEigenvalues(const double* a, int64_t d, double* values) {
