@@ -2,8 +2,10 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
+#include <new>
 #include <filesystem>
 
 #include "io/error.h"
@@ -29,12 +31,6 @@ bool HasWeights(const std::string& dir) {
 
 MiniLmEncoder::RowMatrix ToMatrix(const std::vector<float>& v, int64_t rows, int64_t cols) {
     return Eigen::Map<const MiniLmEncoder::RowMatrix>(v.data(), rows, cols);
-}
-
-std::vector<float> Packed(const MiniLmEncoder::RowMatrix& w) {
-    std::vector<float> packed(static_cast<size_t>(w.size()));
-    kernels::PackWeights(w.data(), w.rows(), w.cols(), packed.data());
-    return packed;
 }
 
 Eigen::RowVectorXf ToRow(const std::vector<float>& v) {
@@ -70,6 +66,30 @@ const kernels::Table& Kernels() {
 }
 
 }  // namespace
+
+void MiniLmEncoder::PackedWeights::Free::operator()(float* p) const noexcept { std::free(p); }
+
+void MiniLmEncoder::PackedWeights::Allocate(size_t size) {
+    constexpr size_t kAlign = 64;
+    // aligned_alloc wants a multiple of the alignment.
+    const size_t bytes = (size * sizeof(float) + kAlign - 1) / kAlign * kAlign;
+    data_.reset(static_cast<float*>(std::aligned_alloc(kAlign, std::max(bytes, kAlign))));
+    if (!data_) throw std::bad_alloc();
+    size_ = size;
+}
+
+MiniLmEncoder::PackedWeights::PackedWeights(const RowMatrix& w) {
+    Allocate(static_cast<size_t>(w.size()));
+    kernels::PackWeights(w.data(), w.rows(), w.cols(), data_.get());
+}
+
+MiniLmEncoder::PackedWeights& MiniLmEncoder::PackedWeights::operator=(const PackedWeights& other) {
+    if (this != &other) {
+        Allocate(other.size_);
+        std::copy(other.data(), other.data() + other.size_, data_.get());
+    }
+    return *this;
+}
 
 std::string MiniLmIsa() { return Kernels().isa; }
 
@@ -136,14 +156,14 @@ MiniLmEncoder MiniLmEncoder::Load(const std::string& dir_or_empty) {
             qkv_w.middleRows(i * kDim, kDim) = mat(p + "attention.self." + parts[i] + ".weight", kDim, kDim);
             layer.qkv_b.segment(i * kDim, kDim) = row(p + "attention.self." + parts[i] + ".bias", kDim);
         }
-        layer.qkv_w = Packed(qkv_w);
-        layer.out_w = Packed(mat(p + "attention.output.dense.weight", kDim, kDim));
+        layer.qkv_w = PackedWeights(qkv_w);
+        layer.out_w = PackedWeights(mat(p + "attention.output.dense.weight", kDim, kDim));
         layer.out_b = row(p + "attention.output.dense.bias", kDim);
         layer.attn_norm = {row(p + "attention.output.LayerNorm.weight", kDim),
                            row(p + "attention.output.LayerNorm.bias", kDim)};
-        layer.inter_w = Packed(mat(p + "intermediate.dense.weight", kIntermediate, kDim));
+        layer.inter_w = PackedWeights(mat(p + "intermediate.dense.weight", kIntermediate, kDim));
         layer.inter_b = row(p + "intermediate.dense.bias", kIntermediate);
-        layer.ffn_out_w = Packed(mat(p + "output.dense.weight", kDim, kIntermediate));
+        layer.ffn_out_w = PackedWeights(mat(p + "output.dense.weight", kDim, kIntermediate));
         layer.ffn_out_b = row(p + "output.dense.bias", kDim);
         layer.out_norm = {row(p + "output.LayerNorm.weight", kDim), row(p + "output.LayerNorm.bias", kDim)};
         enc.layers_.push_back(std::move(layer));

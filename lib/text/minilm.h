@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -67,16 +68,35 @@ class MiniLmEncoder {
     struct LayerNorm {
         Eigen::RowVectorXf gamma, beta;
     };
-    // The weight matrices are packed in panels for the kernels (kernels::PackWeights in minilm_kernels.h).
+    // A weight matrix packed in panels for the kernels (kernels::PackWeights in minilm_kernels.h), on a
+    // 64-byte boundary so their vector loads never straddle a cache line.
+    class PackedWeights {
+      public:
+        PackedWeights() = default;
+        explicit PackedWeights(const RowMatrix& w);
+        PackedWeights(const PackedWeights& other) { *this = other; }
+        PackedWeights& operator=(const PackedWeights& other);
+        PackedWeights(PackedWeights&&) noexcept = default;
+        PackedWeights& operator=(PackedWeights&&) noexcept = default;
+        const float* data() const { return data_.get(); }
+
+      private:
+        struct Free {
+            void operator()(float* p) const noexcept;
+        };
+        void Allocate(size_t size);
+        std::unique_ptr<float[], Free> data_;
+        size_t size_ = 0;
+    };
     struct Layer {
-        std::vector<float> qkv_w;  // (3·kDim) × kDim: query, key and value stacked: one product serves all three
+        PackedWeights qkv_w;  // (3·kDim) × kDim: query, key and value stacked so one product serves all three
         Eigen::RowVectorXf qkv_b;
-        std::vector<float> out_w;  // kDim × kDim
+        PackedWeights out_w;  // kDim × kDim
         Eigen::RowVectorXf out_b;
         LayerNorm attn_norm;
-        std::vector<float> inter_w;  // kIntermediate × kDim
+        PackedWeights inter_w;  // kIntermediate × kDim
         Eigen::RowVectorXf inter_b;
-        std::vector<float> ffn_out_w;  // kDim × kIntermediate
+        PackedWeights ffn_out_w;  // kDim × kIntermediate
         Eigen::RowVectorXf ffn_out_b;
         LayerNorm out_norm;
     };

@@ -17,7 +17,8 @@ constexpr int kIntermediate = 1536;
 constexpr int kPanel = 16;  // output columns per panel of a packed weight matrix
 
 // A dense layer's weights w (out × in, row-major, out a multiple of kPanel) in the layout the kernels read:
-// panel p holds outputs p·kPanel … p·kPanel+15, input by input: packed[(p·in + k)·kPanel + j] = w[p·kPanel+j][k].
+// panel p holds outputs p·kPanel … p·kPanel+15, input by input:
+// packed[(p·in + k)·kPanel + j] = w[p·kPanel + j][k].
 // The same layout serves every ISA.
 void PackWeights(const float* w, int64_t out, int64_t in, float* packed);
 

@@ -23,8 +23,6 @@ namespace {
 
 using Index = Eigen::Index;
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using StridedMap = Eigen::Map<RowMatrix, 0, Eigen::OuterStride<>>;
-using ConstStridedMap = Eigen::Map<const RowMatrix, 0, Eigen::OuterStride<>>;
 
 constexpr float kLayerNormEps = 1e-12f;
 
@@ -60,12 +58,26 @@ inline VF BroadcastFrom(const float* p) {
     return _mm_load1_ps(p);
 #endif
 }
+// Unaligned loads and stores through the float intrinsics (a memcpy into VF compiles to integer-domain
+// moves).
 inline VF Load(const float* p) {
-    VF v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
+#if defined(__AVX512F__)
+    return _mm512_loadu_ps(p);
+#elif defined(__AVX__)
+    return _mm256_loadu_ps(p);
+#else
+    return _mm_loadu_ps(p);
+#endif
 }
-inline void Store(float* p, VF v) { std::memcpy(p, &v, sizeof v); }
+inline void Store(float* p, VF v) {
+#if defined(__AVX512F__)
+    _mm512_storeu_ps(p, v);
+#elif defined(__AVX__)
+    _mm256_storeu_ps(p, v);
+#else
+    _mm_storeu_ps(p, v);
+#endif
+}
 inline VF Select(VI mask, VF a, VF b) { return mask ? a : b; }
 
 inline float Sum(VF v) {
@@ -74,11 +86,12 @@ inline float Sum(VF v) {
     return s;
 }
 
-// e^x, relative error ≲ 2e-7 for −87 ≤ x ≤ 88 (inputs are clamped to that range, so e^x never overflows
-// and very negative x give ≈ 1.6e-38 instead of 0). Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ½ln 2, the
-// degree-7 Taylor polynomial of e^r (truncation ≤ 5e-9), and 2^n built in the exponent bits.
+// e^x, relative error ≲ 2e-7 for −80 ≤ x ≤ 88. Inputs are clamped to that range, so e^x never overflows
+// and never returns a subnormal (x < −80 gives e^−80 ≈ 1.8e-35: subnormal operands cost the FMA units
+// ~100 cycles each). Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ½ln 2, the degree-7 Taylor polynomial of
+// e^r (truncation ≤ 5e-9), and 2^n built in the exponent bits.
 inline VF Exp(VF x) {
-    x = Select(x < Broadcast(-87.0f), Broadcast(-87.0f), x);
+    x = Select(x < Broadcast(-80.0f), Broadcast(-80.0f), x);
     x = Select(x > Broadcast(88.0f), Broadcast(88.0f), x);
     const VF magic = Broadcast(12582912.0f);  // 1.5·2^23: adding and subtracting it rounds to an integer
     const VF n = (x * 1.44269504088896341f + magic) - magic;
@@ -99,7 +112,8 @@ inline VF Exp(VF x) {
 
 // GELU(x) = ½x(1 + erf(x/√2)). With z = |x|/√2, 1 + erf(x/√2) is 2 − erfc(z) for x ≥ 0 and erfc(z) for
 // x < 0; erfc is the Chebyshev fit of Numerical Recipes' erfcc (fractional error < 1.2e-7 for all z ≥ 0).
-// Computing the complement directly keeps the relative error small where the output is small (x ≪ 0).
+// Computing the complement directly keeps the relative error small where the output is small (x ≪ 0);
+// below x = −10 (|GELU| < 1e-22) the result is 0, so no subnormal reaches the next product.
 inline VF Gelu(VF x) {
     const VF z = Select(x < Broadcast(0.0f), -x, x) * 0.70710678118654752f;
     const VF t = 1.0f / (1.0f + 0.5f * z);
@@ -114,7 +128,8 @@ inline VF Gelu(VF x) {
     p = p * t + 1.00002368f;
     p = p * t - 1.26551223f;
     const VF erfc = t * Exp(p - z * z);
-    return 0.5f * x * Select(x >= Broadcast(0.0f), 2.0f - erfc, erfc);
+    const VF y = 0.5f * x * Select(x >= Broadcast(0.0f), 2.0f - erfc, erfc);
+    return Select(x < Broadcast(-10.0f), VF{}, y);
 }
 
 // x[i] ← f(x[i]) for n values, a vector at a time; the tail goes through a zero-padded vector.
@@ -152,9 +167,14 @@ float ExpRow(float* row, int64_t n) {
         vsum += e;
     }
     float sum = Sum(vsum);
-    for (; i < n; ++i) {
-        row[i] = std::exp(row[i] - m);
-        sum += row[i];
+    if (i < n) {  // the tail through one padded vector, with the same Exp
+        float buf[kLanes];
+        for (int l = 0; l < kLanes; ++l) buf[l] = i + l < n ? row[i + l] : m;
+        Store(buf, Exp(Load(buf) - m));
+        for (int l = 0; i + l < n; ++l) {
+            row[i + l] = buf[l];
+            sum += buf[l];
+        }
     }
     return 1.0f / sum;
 }
@@ -170,19 +190,21 @@ constexpr int kRowBlock = kLanes == 16 ? 12 : kLanes == 8 ? 6 : 3;
 
 enum class Epilogue { kStore, kAdd };  // y = xWᵀ + b; y += xWᵀ + b
 
-// Not inlined: each instance gets the whole register file for its accumulators.
+// Not inlined: each instance gets the whole register file for its accumulators. x rows are ldx apart, y rows
+// ldy apart. (Copying the R rows interleaved first, so the broadcasts read one stream, measured no faster.)
 template <int R, Epilogue E>
-__attribute__((noinline)) void MicroKernel(const float* x, Index in, const float* panel, const float* bias, float* y, Index ldy) {
+__attribute__((noinline)) void MicroKernel(const float* x, Index ldx, Index in, const float* panel,
+                                           const float* bias, float* y, Index ldy) {
     VF acc[R][kVecs];
     for (int v = 0; v < kVecs; ++v) {
-        const VF b = Load(bias + v * kLanes);
+        const VF b = bias ? Load(bias + v * kLanes) : VF{};
         for (int r = 0; r < R; ++r) acc[r][v] = b;
     }
     for (Index k = 0; k < in; ++k) {
         VF w[kVecs];
         for (int v = 0; v < kVecs; ++v) w[v] = Load(panel + k * kPanel + v * kLanes);
         for (int r = 0; r < R; ++r) {
-            const VF xr = BroadcastFrom(x + r * in + k);
+            const VF xr = BroadcastFrom(x + r * ldx + k);
             for (int v = 0; v < kVecs; ++v) acc[r][v] += xr * w[v];
         }
     }
@@ -198,43 +220,82 @@ __attribute__((noinline)) void MicroKernel(const float* x, Index in, const float
 
 // The last n < kRowBlock rows of a panel.
 template <int R, Epilogue E>
-inline void TailKernel(int n, const float* x, Index in, const float* panel, const float* bias, float* y,
-                       Index ldy) {
+inline void TailKernel(int n, const float* x, Index ldx, Index in, const float* panel, const float* bias,
+                       float* y, Index ldy) {
     if constexpr (R > 0) {
-        if (n == R) return MicroKernel<R, E>(x, in, panel, bias, y, ldy);
-        TailKernel<R - 1, E>(n, x, in, panel, bias, y, ldy);
+        if (n == R) return MicroKernel<R, E>(x, ldx, in, panel, bias, y, ldy);
+        TailKernel<R - 1, E>(n, x, ldx, in, panel, bias, y, ldy);
     }
 }
 
-// y (rows × out) {=, +=} x (rows × in) · Wᵀ + b, with W packed by PackWeights; out is a multiple of kPanel.
+// y (rows × out, rows ldy apart) {=, +=} x (rows × in, rows ldx apart) · Wᵀ + b, with W packed in kPanel-wide
+// panels (PackWeights); out is a multiple of kPanel; b may be null (no bias).
 template <Epilogue E>
-void Dense(const float* x, Index rows, Index in, const float* packed, const float* b, Index out, float* y) {
+void Gemm(const float* x, Index ldx, Index rows, Index in, const float* packed, const float* b, Index out,
+          float* y, Index ldy) {
     for (Index p = 0; p < out / kPanel; ++p) {
         const float* panel = packed + p * in * kPanel;
-        const float* bias = b + p * kPanel;
+        const float* bias = b ? b + p * kPanel : nullptr;
         float* yp = y + p * kPanel;
         Index r = 0;
         for (; r + kRowBlock <= rows; r += kRowBlock)
-            MicroKernel<kRowBlock, E>(x + r * in, in, panel, bias, yp + r * out, out);
-        TailKernel<kRowBlock - 1, E>(static_cast<int>(rows - r), x + r * in, in, panel, bias, yp + r * out,
-                                     out);
+            MicroKernel<kRowBlock, E>(x + r * ldx, ldx, in, panel, bias, yp + r * ldy, ldy);
+        TailKernel<kRowBlock - 1, E>(static_cast<int>(rows - r), x + r * ldx, ldx, in, panel, bias,
+                                     yp + r * ldy, ldy);
     }
 }
 
+// A dense layer on contiguous rows: y (rows × out) {=, +=} x (rows × in) · Wᵀ + b. (Slicing the deep
+// feed-forward output, in = 1536, into L1-sized depth blocks measured slower: y is then re-read per slice.)
+template <Epilogue E>
+void Dense(const float* x, Index rows, Index in, const float* packed, const float* b, Index out, float* y) {
+    Gemm<E>(x, in, rows, in, packed, b, out, y, out);
+}
+
+// Per-sequence scratch of the attention (Eigen storage: no std containers are instantiated in this TU).
+struct AttentionScratch {
+    Eigen::VectorXf keys, values, scores, inv_sums;
+};
+
 // 12-head self-attention of one n-token sequence: qkv is n × (3·kDim) (query | key | value), ctx n × kDim.
-void Attention(const float* qkv, Index n, float* ctx, RowMatrix& scores, Eigen::VectorXf& inv_sums) {
+// Both products run on the dense layers' micro-kernel: per head the keys (scaled by 1/√32, padded with zero
+// keys to a multiple of kPanel) and the values are packed as weight panels, so scores = q·Kᵀ and
+// ctx = exp-weights·V are Gemm calls; the softmax's 1/Σ is applied to the n × 32 context rows.
+void Attention(const float* qkv, Index n, float* ctx, AttentionScratch& t) {
     const float scale = 1.0f / std::sqrt(static_cast<float>(kHeadDim));
-    const Eigen::OuterStride<> qkv_stride(3 * kDim), ctx_stride(kDim);
+    const Index n_pad = (n + kPanel - 1) / kPanel * kPanel;
+    t.keys.resize(n_pad * kHeadDim);
+    t.values.resize(n * kHeadDim);
+    t.scores.resize(n * n_pad);
+    t.inv_sums.resize(n);
     for (int h = 0; h < kHeads; ++h) {
-        const ConstStridedMap q(qkv + h * kHeadDim, n, kHeadDim, qkv_stride);
-        const ConstStridedMap k(qkv + kDim + h * kHeadDim, n, kHeadDim, qkv_stride);
-        const ConstStridedMap v(qkv + 2 * kDim + h * kHeadDim, n, kHeadDim, qkv_stride);
-        scores.noalias() = (q * k.transpose()) * scale;
-        inv_sums.resize(n);
-        for (Index r = 0; r < n; ++r) inv_sums[r] = ExpRow(scores.row(r).data(), n);
-        StridedMap c(ctx + h * kHeadDim, n, kHeadDim, ctx_stride);
-        c.noalias() = scores * v;
-        c = inv_sums.asDiagonal() * c;
+        const float* q = qkv + h * kHeadDim;
+        const float* k = qkv + kDim + h * kHeadDim;
+        const float* v = qkv + 2 * kDim + h * kHeadDim;
+        float* keys = t.keys.data();
+        for (Index p = 0; p < n_pad / kPanel; ++p) {
+            for (int d = 0; d < kHeadDim; ++d) {
+                for (int j = 0; j < kPanel; ++j) {
+                    const Index key = p * kPanel + j;
+                    keys[(p * kHeadDim + d) * kPanel + j] = key < n ? scale * k[key * 3 * kDim + d] : 0.0f;
+                }
+            }
+        }
+        float* values = t.values.data();
+        for (int p = 0; p < kHeadDim / kPanel; ++p) {
+            for (Index j = 0; j < n; ++j) {
+                std::memcpy(values + (p * n + j) * kPanel, v + j * 3 * kDim + p * kPanel,
+                            kPanel * sizeof(float));
+            }
+        }
+        float* scores = t.scores.data();
+        Gemm<Epilogue::kStore>(q, 3 * kDim, n, kHeadDim, keys, nullptr, n_pad, scores, n_pad);
+        for (Index r = 0; r < n; ++r) t.inv_sums[r] = ExpRow(scores + r * n_pad, n);
+        float* c = ctx + h * kHeadDim;
+        Gemm<Epilogue::kStore>(scores, n_pad, n, n, values, nullptr, kHeadDim, c, kDim);
+        for (Index r = 0; r < n; ++r) {
+            for (int d = 0; d < kHeadDim; ++d) c[r * kDim + d] *= t.inv_sums[r];
+        }
     }
 }
 
@@ -260,14 +321,14 @@ void LayerNorm(const float* gamma, const float* beta, int64_t rows, float* x) {
 
 void EncoderLayer(const LayerWeights& w, const int64_t* offsets, int64_t num_seqs, float* x) {
     const Index total = static_cast<Index>(offsets[num_seqs]);
-    RowMatrix qkv(total, 3 * kDim), ctx(total, kDim), ffn(total, kIntermediate), scores;
-    Eigen::VectorXf inv_sums;
+    RowMatrix qkv(total, 3 * kDim), ctx(total, kDim), ffn(total, kIntermediate);
+    AttentionScratch scratch;
     Dense<Epilogue::kStore>(x, total, kDim, w.qkv_w, w.qkv_b, 3 * kDim, qkv.data());
     for (int64_t s = 0; s < num_seqs; ++s) {
         Attention(qkv.data() + offsets[s] * 3 * kDim, static_cast<Index>(offsets[s + 1] - offsets[s]),
-                  ctx.data() + offsets[s] * kDim, scores, inv_sums);
+                  ctx.data() + offsets[s] * kDim, scratch);
     }
-    Dense<Epilogue::kAdd>(ctx.data(), total, kDim, w.out_w, w.out_b, kDim, x);  // with the residual
+    Dense<Epilogue::kAdd>(ctx.data(), total, kDim, w.out_w, w.out_b, kDim, x);  // + residual
     LayerNorm(w.attn_gamma, w.attn_beta, total, x);
     // Feed-forward with the exact (erf) GELU that BERT's "gelu" activation means.
     Dense<Epilogue::kStore>(x, total, kDim, w.inter_w, w.inter_b, kIntermediate, ffn.data());

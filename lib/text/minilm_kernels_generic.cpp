@@ -30,7 +30,8 @@ bool CpuHas(const char* isa) {
 void PackWeights(const float* w, int64_t out, int64_t in, float* packed) {
     for (int64_t p = 0; p < out / kPanel; ++p) {
         for (int64_t k = 0; k < in; ++k) {
-            for (int64_t j = 0; j < kPanel; ++j) packed[(p * in + k) * kPanel + j] = w[(p * kPanel + j) * in + k];
+            float* dst = packed + (p * in + k) * kPanel;
+            for (int64_t j = 0; j < kPanel; ++j) dst[j] = w[(p * kPanel + j) * in + k];
         }
     }
 }

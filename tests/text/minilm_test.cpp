@@ -168,6 +168,18 @@ TEST(MiniLm, KernelBuildsAgree) {
     EXPECT_EQ(MiniLmIsa(), before);
 }
 
+// A copy owns its own (re-aligned) packed weights and encodes identically.
+TEST(MiniLm, CopiesEncodeIdentically) {
+    const MiniLmEncoder* enc = Encoder();
+    if (!enc) return;
+    MiniLmEncoder copy = *enc;
+    const std::string text = "a person kicks with the left leg";
+    EXPECT_EQ(copy.Encode(text), enc->Encode(text));
+    MiniLmEncoder assigned = copy;
+    assigned = *enc;
+    EXPECT_EQ(assigned.Encode("do nothing"), enc->Encode("do nothing"));
+}
+
 TEST(MiniLm, SetIsaRejectsUnknownNames) {
     const std::string before = MiniLmIsa();
     EXPECT_THROW(SetMiniLmIsa("sse9"), Error);
