@@ -383,7 +383,38 @@ void BackwardIndices(const GaussiansT<S>& g, const CameraS<S>& cam, const Render
     const int degree = st.sh_degree;
     const int k_stored = NumShCoeffs(g.sh_degree), k_eval = NumShCoeffs(degree);
     const S near_plane = static_cast<S>(options.near_plane);
+    // The pair sums chase three random pointers per Gaussian (rank → pair offsets → pair entries → pair
+    // gradients): prefetched as a pipeline, each level a few Gaussians ahead of the next.
+    auto prefetch = [&](int64_t i, int level) {
+        if (i >= end || st.status[i] != kVisible) return;
+        const int64_t r = st.rank[i];
+        if (level == 0) {
+            __builtin_prefetch(st.pair_offsets.data() + r);
+            return;
+        }
+        const int64_t p0 = st.pair_offsets[r], p1 = st.pair_offsets[r + 1];
+        if (level == 1) {
+            __builtin_prefetch(st.pair_entries.data() + p0);
+            return;
+        }
+        for (int64_t pair = p0; pair < p1 && pair < p0 + 4; ++pair) {
+            const S* src = pair_grads + st.pair_entries[pair] * kPairGrads;
+            __builtin_prefetch(src);
+            __builtin_prefetch(src + kPairGrads - 1);
+        }
+    };
+    constexpr int64_t kAhead = 4 * kLaneCount;
+    for (int64_t i = begin; i < std::min(end, begin + kAhead); ++i) {
+        prefetch(i + 2 * kAhead, 0);
+        prefetch(i + kAhead, 1);
+        prefetch(i, 2);
+    }
     for (int64_t i0 = begin; i0 < end; i0 += kLaneCount) {
+        for (int64_t i = i0 + kAhead; i < i0 + kAhead + kLaneCount; ++i) {
+            prefetch(i + 2 * kAhead, 0);
+            prefetch(i + kAhead, 1);
+            prefetch(i, 2);
+        }
         const int n = static_cast<int>(std::min<int64_t>(kLaneCount, end - i0));
         L g2d[kPairGrads];
         for (auto& x : g2d) x = L(0);

@@ -151,7 +151,11 @@ inline bool BlockRowColumns(const RowExtent& extent, const PairBox& box, const T
     return true;
 }
 
-void ForwardTileF(int tile, const float background[3], bool write_state, StateT<float>* st, ImagesT<float>* out) {
+// kState: keep T_final, Σw, D and the last contributor for the backward pass; kDepth: the depth images or the
+// state need D and Σw. A forward-only rgb render (a viewer, gsrender without EXR) carries neither.
+template <bool kState, bool kDepth>
+void ForwardTileT(int tile, const float background[3], StateT<float>* st, ImagesT<float>* out) {
+    constexpr bool kSums = kState || kDepth;
     const int tx = tile % st->tiles_x, ty = tile / st->tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int tw = std::min(kTileSize, st->width - x0), th = std::min(kTileSize, st->height - y0);
@@ -207,24 +211,23 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
                 cr[k] += weight * col_r;
                 cg[k] += weight * col_g;
                 cb[k] += weight * col_b;
-                dep[k] += weight * z;
-                wsum[k] += weight;
+                if constexpr (kSums) {
+                    dep[k] += weight * z;
+                    wsum[k] += weight;
+                }
                 trans[k] = use ? next_t : t;
-                last[k] = use ? index : last[k];
+                if constexpr (kState) last[k] = use ? index : last[k];
                 live[k] &= ~stop;
-                stopped |= stop;
+                stopped -= stop;  // masks are −1: counts the lanes that stopped
             }
         }
-        if (AnyLane(stopped)) {  // rare: recount (each pixel stops once)
-            live_count = 0;
-            for (int k = 0; k < kTileBlocks; ++k) {
-                for (int l = 0; l < kVec; ++l) live_count += live[k][l] != 0;
-            }
+        if (AnyLane(stopped)) {  // each pixel stops once: the lane sum only then
+            for (int l = 0; l < kVec; ++l) live_count -= stopped[l];
         }
     }
     // The state keeps the registers as they are (its layout is this kernel pair's own); the images are
     // written row by row, kBlockW pixels at a time, rgb interleaved by shuffles.
-    if (write_state) {
+    if constexpr (kState) {
         const size_t base = static_cast<size_t>(tile) * kTileSize * kTileSize;
         std::memcpy(st->final_t.data() + base, trans, sizeof(trans));
         std::memcpy(st->weight_sum.data() + base, wsum, sizeof(wsum));
@@ -232,7 +235,7 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
         std::memcpy(st->last.data() + base, last, sizeof(last));
     }
     typedef float V4 __attribute__((vector_size(16)));
-    const bool depth_out = !out->depth.empty();
+    constexpr bool depth_out = kDepth;
     float* const rgb_out = out->rgb.data();
     float* const alpha_out = out->alpha.data();
     float* const depth_out_p = out->depth.data();
@@ -246,14 +249,16 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
         const V8 t = trans[k];
         const V8 r = cr[k] + t * bg_r, g = cg[k] + t * bg_g, bl = cb[k] + t * bg_b;
         const V8 alpha = one - t;
-        const V8 ed = wsum[k] > zero ? dep[k] / wsum[k] : zero;
         alignas(32) float rs[kVec], gs[kVec], bs[kVec], as[kVec], ds[kVec], es[kVec];
         std::memcpy(rs, &r, sizeof(r));
         std::memcpy(gs, &g, sizeof(g));
         std::memcpy(bs, &bl, sizeof(bl));
         std::memcpy(as, &alpha, sizeof(alpha));
-        std::memcpy(ds, &dep[k], sizeof(V8));
-        std::memcpy(es, &ed, sizeof(ed));
+        if constexpr (kDepth) {
+            const V8 ed = wsum[k] > zero ? dep[k] / wsum[k] : zero;
+            std::memcpy(ds, &dep[k], sizeof(V8));
+            std::memcpy(es, &ed, sizeof(ed));
+        }
         const int n = std::min(kBlockW, tw - xl);
         for (int row = 0; row < kBlockH; ++row) {
             const int y = by * kBlockH + row;
@@ -293,6 +298,16 @@ void ForwardTileF(int tile, const float background[3], bool write_state, StateT<
             }
         }
     }
+}
+
+void ForwardTileF(int tile, const float background[3], bool write_state, StateT<float>* st, ImagesT<float>* out) {
+    const bool depth = !out->depth.empty();
+    if (write_state) {
+        return depth ? ForwardTileT<true, true>(tile, background, st, out)
+                     : ForwardTileT<true, false>(tile, background, st, out);
+    }
+    return depth ? ForwardTileT<false, true>(tile, background, st, out)
+                 : ForwardTileT<false, false>(tile, background, st, out);
 }
 
 // Sums of each of the kPairGrads accumulators over its lanes, written to dst[0..kPairGrads). Halves are
@@ -380,8 +395,10 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
             if (!BlockRowColumns(extent, box, lanes, by, v, &b0, &b1)) continue;
             const V8 dy = lanes.py[by] - v;
             const V8 c_dy2 = -0.5f * c * dy * dy, b_dy = b * dy;
-            const V8 half_dy2 = -0.5f * dy * dy;
             const I8 in_rows = (lanes.ly[by] >= vy0) & (lanes.ly[by] <= vy1);
+            // dL/d(u, v, conic) need Σ gp·{1, dx, dx²} only, with dy fixed per lane in a block row: three
+            // moments in the loop (fewer registers and FMAs than five accumulators), folded in after it.
+            V8 m0 = zero, m1 = zero, m2 = zero;
             for (int bx = b0; bx <= b1; ++bx) {
                 const int k = by * kBlocksX + bx;
                 const V8 dx = lanes.px[bx] - u;
@@ -404,14 +421,20 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
                 acc[kGbl] += w_used * gb[k];
                 acc[kGz] += w_used * gd[k];
                 acc[kGo] += use ? g_alpha_raw * gauss : zero;
-                acc[kGu] += g_power * (a * dx + b * dy);
-                acc[kGv] += g_power * (c * dy + b * dx);
-                acc[kGa] += -0.5f * g_power * dx * dx;
-                acc[kGb] += -g_power * dx * dy;
-                acc[kGc] += half_dy2 * g_power;
+                const V8 gp_dx = g_power * dx;
+                m0 += g_power;
+                m1 += gp_dx;
+                m2 += gp_dx * dx;
                 q[k] += w_used * g_weight;
                 trans[k] = use ? t_here : trans[k];
             }
+            // power = −½ a dx² − ½ c dy² − b dx dy: ∂/∂u = a dx + b dy, ∂/∂v = c dy + b dx, ∂/∂a = −½ dx²,
+            // ∂/∂b = −dx dy, ∂/∂c = −½ dy² (dx = x − u, dy = y − v).
+            acc[kGu] += a * m1 + b_dy * m0;
+            acc[kGv] += c * dy * m0 + b * m1;
+            acc[kGa] += -0.5f * m2;
+            acc[kGb] += -dy * m1;
+            acc[kGc] += -0.5f * dy * dy * m0;
         }
         ReduceAccumulators(acc, pair_grads + e * kPairGrads);
     }
