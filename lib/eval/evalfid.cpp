@@ -1,7 +1,10 @@
 #include "eval/evalfid.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <iostream>
 
 #include "cli/tool.h"
@@ -96,9 +99,31 @@ void EvalFidOptions::Check() const {
 Json RunEvalFid(const EvalFidOptions& o) {
     o.Check();
     StageTimer timer;
-    const io::Npz real_npz = io::ReadNpz(o.real), gen_npz = io::ReadNpz(o.gen);
-    const FeatureSet real = LoadFeatureSet(real_npz, o.key, o.body_path);
-    const FeatureSet gen = LoadFeatureSet(gen_npz, real.key, o.body_path);
+    // Both sets are read at once (parsing, CRC and conversion of one file are sequential). The gen set needs
+    // the real set's key; when --key is not given it is resolved the same way for both files.
+    // Errors are rethrown real first, so the message does not depend on which thread failed first.
+    io::Npz real_npz, gen_npz;
+    FeatureSet real, gen;
+    std::exception_ptr real_error, gen_error;
+    tbb::parallel_invoke(
+        [&] {
+            try {
+                real_npz = io::ReadNpz(o.real);
+                real = LoadFeatureSet(real_npz, o.key, o.body_path);
+            } catch (...) {
+                real_error = std::current_exception();
+            }
+        },
+        [&] {
+            try {
+                gen_npz = io::ReadNpz(o.gen);
+            } catch (...) {
+                gen_error = std::current_exception();
+            }
+        });
+    if (real_error) std::rethrow_exception(real_error);
+    if (gen_error) std::rethrow_exception(gen_error);
+    gen = LoadFeatureSet(gen_npz, real.key, o.body_path);
     timer.Lap("read " + std::to_string(real.x.rows()) + "+" + std::to_string(gen.x.rows()) +
               " samples of key '" + real.key + "'");
     if (real.x.cols() != gen.x.cols()) {

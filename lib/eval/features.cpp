@@ -51,34 +51,46 @@ RowMatrixXd SelectJoints(const RowMatrixXd& x, const std::vector<int>& joints) {
 namespace {
 
 // The array as an N×D float64 matrix in one conversion (large feature sets: no intermediate copies), with the
-// same finiteness check and message as Npz::GetDoubles.
+// same finiteness check and message as Npz::GetDoubles. Converted in parallel row blocks (a plain loop the
+// compiler vectorises); the first non-finite value in flat order is reported, whatever the thread count.
 RowMatrixXd FiniteMatrix(const io::Npz& npz, const std::string& key, int64_t n, int64_t d) {
     const io::Array& a = npz.Get(key);
     if (!a.is_numeric())
         throw InputError(npz.source(), "key '" + key + "'", "is str, expected a numeric array");
-    RowMatrixXd x(n, d);
-    if (a.dtype == io::DType::kF4 || a.dtype == io::DType::kF8) {
-        const bool f4 = a.dtype == io::DType::kF4;
-        for (int64_t i = 0; i < n * d; ++i) {
-            double v;
-            if (f4) {
-                float f;
-                std::memcpy(&f, a.data.data() + 4 * i, 4);
-                v = f;
-            } else {
-                std::memcpy(&v, a.data.data() + 8 * i, 8);
-            }
-            if (!std::isfinite(v)) {
-                throw InputError(
-                    npz.source(), "key '" + key + "'",
-                    "has a non-finite value " + std::to_string(v) + " at flat index " + std::to_string(i));
-            }
-            x.data()[i] = v;
-        }
-        return x;
+    if (a.dtype != io::DType::kF4 && a.dtype != io::DType::kF8) {
+        const std::vector<double> v = npz.GetDoubles(key);
+        return Eigen::Map<const RowMatrixXd>(v.data(), n, d);
     }
-    const std::vector<double> v = npz.GetDoubles(key);
-    return Eigen::Map<const RowMatrixXd>(v.data(), n, d);
+    RowMatrixXd x(n, d);
+    const int64_t total = n * d, chunk = int64_t{1} << 18;
+    const int64_t chunks = (total + chunk - 1) / chunk;
+    std::vector<int64_t> bad(static_cast<size_t>(chunks), -1);
+    const bool f4 = a.dtype == io::DType::kF4;
+    tbb::parallel_for(int64_t{0}, chunks, [&](int64_t c) {
+        const int64_t i0 = c * chunk, i1 = std::min(total, i0 + chunk);
+        double* out = x.data();
+        if (f4) {
+            const float* in = reinterpret_cast<const float*>(a.data.data());
+            for (int64_t i = i0; i < i1; ++i) out[i] = in[i];
+        } else {
+            std::memcpy(out + i0, a.data.data() + 8 * i0, static_cast<size_t>(i1 - i0) * 8);
+        }
+        bool finite = true;
+        for (int64_t i = i0; i < i1; ++i) finite &= std::isfinite(out[i]);
+        if (!finite) {
+            for (int64_t i = i0; i < i1 && bad[static_cast<size_t>(c)] < 0; ++i) {
+                if (!std::isfinite(out[i])) bad[static_cast<size_t>(c)] = i;
+            }
+        }
+    });
+    for (const int64_t i : bad) {
+        if (i >= 0) {
+            throw InputError(npz.source(), "key '" + key + "'",
+                             "has a non-finite value " + std::to_string(x.data()[i]) + " at flat index " +
+                                 std::to_string(i));
+        }
+    }
+    return x;
 }
 
 }  // namespace

@@ -1,12 +1,18 @@
 #include "io/npz.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <type_traits>
 
@@ -997,7 +1003,47 @@ Npz ParseNpz(std::string_view bytes, const std::string& source, NpzUnsupported u
     return npz;
 }
 
+namespace {
+
+// A read-only private mapping of a whole file: a large feature archive is parsed where it lies, without the
+// copy (and the regrowing string) of reading it; parsing and every check are the same as for bytes in memory.
+class MappedFile {
+  public:
+    explicit MappedFile(const std::string& path) {
+        std::error_code ec;
+        if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "is a directory, expected a file");
+        fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+        if (fd_ < 0) throw InputError(path, "", std::string("cannot open: ") + std::strerror(errno));
+        struct stat st;
+        if (::fstat(fd_, &st) != 0) throw InputError(path, "", std::string("cannot stat: ") + std::strerror(errno));
+        size_ = static_cast<size_t>(st.st_size);
+        if (size_ == 0 || !S_ISREG(st.st_mode)) return;  // not mappable: read it instead
+        void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd_, 0);
+        if (p != MAP_FAILED) data_ = p;
+    }
+    ~MappedFile() {
+        if (data_) ::munmap(data_, size_);
+        if (fd_ >= 0) ::close(fd_);
+    }
+    MappedFile(const MappedFile&) = delete;
+    MappedFile& operator=(const MappedFile&) = delete;
+
+    bool mapped() const { return data_ != nullptr; }
+    std::string_view bytes() const { return {static_cast<const char*>(data_), size_}; }
+
+  private:
+    int fd_ = -1;
+    void* data_ = nullptr;
+    size_t size_ = 0;
+};
+
+}  // namespace
+
 Npz ReadNpz(const std::string& path, NpzUnsupported unsupported) {
+    if (!IsStdStream(path)) {
+        const MappedFile file(path);
+        if (file.mapped()) return ParseNpz(file.bytes(), path, unsupported);
+    }
     return ParseNpz(ReadFileBytes(path), path, unsupported);
 }
 

@@ -97,7 +97,8 @@ Array ParseNpy(std::string_view bytes, const std::string& source, const std::str
 // Serialises an array as .npy (version 1.0, or 2.0 when the header needs it).
 std::string SerializeNpy(const Array& array);
 
-// Reads an .npz from a path ("-" = stdin). Throws InputError naming the path and, where it applies, the key.
+// Reads an .npz from a path ("-" = stdin; a regular file is parsed from a read-only mapping, not copied).
+// Throws InputError naming the path and, where it applies, the key.
 Npz ReadNpz(const std::string& path, NpzUnsupported unsupported = NpzUnsupported::kReject);
 // Parses .npz bytes already in memory; `source` names them in errors. Used by ReadNpz and the fuzzer.
 Npz ParseNpz(std::string_view bytes, const std::string& source,

@@ -529,6 +529,29 @@ TEST(NpzBad, TruncatedAtEveryCut) {
     }
 }
 
+// ReadNpz maps files instead of reading them: the same typed, one-line errors for files cut on disk, an empty
+// file and a folder as for bytes in memory.
+TEST(NpzBad, TruncatedFilesOnDiskNameThePath) {
+    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "gh_npz_cut_test";
+    std::filesystem::create_directories(dir);
+    const std::string path = (dir / "cut.npz").string();
+    Npz small;
+    small.Set("a", Array::From<float>({4}, {1, 2, 3, 4}));
+    for (bool compress : {false, true}) {
+        const std::string bytes = SerializeNpz(small, compress);
+        for (size_t cut = 0; cut < bytes.size(); cut += 7) {
+            std::ofstream(path, std::ios::binary) << bytes.substr(0, cut);
+            const std::string msg = InputErrorOf([&] { ReadNpz(path); });
+            EXPECT_NE(msg.find(path), std::string::npos) << cut;
+            EXPECT_EQ(msg.find('\n'), std::string::npos) << cut;
+        }
+        std::ofstream(path, std::ios::binary) << bytes;
+        EXPECT_EQ(ReadNpz(path).Get("a").As<float>(), (std::vector<float>{1, 2, 3, 4}));
+    }
+    EXPECT_NE(InputErrorOf([&] { ReadNpz(dir.string()); }).find("is a directory"), std::string::npos);
+    std::filesystem::remove_all(dir);
+}
+
 TEST(NpzBad, DamagedBytesThrowInputErrorOrParse) {
     for (bool compress : {false, true}) {
         std::string bytes = SerializeNpz(EveryDType(), compress);
