@@ -1,4 +1,5 @@
-"""Folds Google Benchmark JSON files into BUILD/bench/results.json (one record per case) and prints a summary."""
+"""Folds Google Benchmark JSON files into BUILD/bench/results.json (one record per case) and prints a summary.
+Inputs that already hold {"records": [...]} (bench/fid_vs_scipy.py --json) are passed through as they are."""
 import json
 import os
 import platform
@@ -45,6 +46,12 @@ def main(out, inputs):
     for path in inputs:
         path = path + ".json" if not path.endswith(".json") else path
         data = json.load(open(path))
+        if "records" in data:
+            for rec in data["records"]:
+                records.append(rec)
+                print(f"{rec['name']:28s} " + " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                                                     for k, v in rec.items() if k != "name"))
+            continue
         runs = {}
         for b in data["benchmarks"]:
             if b.get("run_type") != "iteration":
@@ -56,7 +63,8 @@ def main(out, inputs):
             name, extra = NAMES.get(base, (base, {}))
             ms = [t for t, _ in items]
             rec = {"name": name, "ms_median": statistics.median(ms), "ms_min": min(ms), "runs": len(ms)}
-            counters = {k: v for k, v in items[0][1].items() if k in ("gaussians", "vertices", "width", "height")}
+            counters = {k: v for k, v in items[0][1].items()
+                        if k in ("gaussians", "vertices", "width", "height", "n", "dim", "singular_values")}
             rec.update({k: int(v) for k, v in counters.items()})
             rec.update(extra)
             records.append(rec)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Runs every benchmark binary, prints the tables, and writes BUILD/bench/results.json in the project's record
-# format (DESIGN.md "Benchmark records"): {"machine": {...}, "records": [{"name", "ms_median", "ms_min", "runs", ...}]}.
+# Runs every benchmark binary and bench/fid_vs_scipy.py, prints the tables, and writes BUILD/bench/results.json in
+# the project's record format (DESIGN.md "Benchmark records"): {"machine": {...}, "records": [{"name", "ms_median",
+# "ms_min", "runs", ...}]}.
 set -euo pipefail
 BUILD=${1:-build}
 OUT="$BUILD/bench"
@@ -11,4 +12,8 @@ for b in "${benches[@]}"; do
   "$BUILD/bench/$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=false \
     --benchmark_out="$OUT/$b.json" --benchmark_out_format=json
 done
-python3 "$(dirname "$0")/collect.py" "$OUT/results.json" "${benches[@]/#/$OUT/}"
+# evalfid end to end against numpy + scipy (10,000 × 512; the issue's table row), with the project's venv.
+PY=python3
+[ -x "$(dirname "$0")/../.venv/bin/python" ] && PY="$(dirname "$0")/../.venv/bin/python"
+"$PY" "$(dirname "$0")/fid_vs_scipy.py" "$BUILD/tools/evalfid/evalfid" --json "$OUT/fid_vs_scipy.json" 10000 512
+python3 "$(dirname "$0")/collect.py" "$OUT/results.json" "${benches[@]/#/$OUT/}" "$OUT/fid_vs_scipy.json"
