@@ -12,6 +12,8 @@ typedef int32_t I8 __attribute__((vector_size(GH_LANES * 4)));
 constexpr int kVec = GH_LANES;
 
 inline V8 Splat8(float x) { return V8{} + x; }
+// x where the mask lane is set, else +0 (one AND; `m ? x : 0` compiles to compares and a blend).
+inline V8 Keep(V8 x, I8 m) { return (V8)((I8)x & m); }
 inline I8 Splat8i(int32_t x) { return I8{} + x; }
 
 // x < y ? x : y and x > y ? x : y as single min/max instructions on x86 (the same result for every input,
@@ -183,7 +185,7 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
         if (e + 4 < end) __builtin_prefetch(sorted + entries[e + 4]);
         const Splat<float>& s = sorted[entries[e]];
         const PairBox box(s, x0, y0);
-        const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 2);
+        const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 3);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin + 1));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;
@@ -207,7 +209,7 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
                 const V8 next_t = t * (one - alpha);
                 const I8 stop = ok & (next_t < min_t);
                 const I8 use = ok & ~stop;
-                const V8 weight = use ? alpha * t : zero;
+                const V8 weight = Keep(alpha * t, use);
                 cr[k] += weight * col_r;
                 cg[k] += weight * col_g;
                 cb[k] += weight * col_b;
@@ -383,7 +385,7 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
         if (e - 4 >= begin) __builtin_prefetch(sorted + entries[e - 4]);
         const Splat<float>& s = sorted[entries[e]];
         const PairBox box(s, x0, y0);
-        const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 2);
+        const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 3);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;
@@ -413,14 +415,14 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
                 const V8 weight = alpha * t_here;
                 const V8 g_weight = gr[k] * col_r + gg[k] * col_g + gb[k] * col_b + gd[k] * z;
                 const V8 g_alpha = t_here * g_weight - q[k] * inv_one_minus;
-                const V8 g_alpha_raw = raw_alpha <= max_alpha ? g_alpha : zero;
-                const V8 g_power = use ? g_alpha_raw * alpha : zero;
-                const V8 w_used = use ? weight : zero;
+                const V8 g_alpha_raw = Keep(g_alpha, raw_alpha <= max_alpha);
+                const V8 g_power = Keep(g_alpha_raw * alpha, use);
+                const V8 w_used = Keep(weight, use);
                 acc[kGr] += w_used * gr[k];
                 acc[kGg] += w_used * gg[k];
                 acc[kGbl] += w_used * gb[k];
                 acc[kGz] += w_used * gd[k];
-                acc[kGo] += use ? g_alpha_raw * gauss : zero;
+                acc[kGo] += Keep(g_alpha_raw * gauss, use);
                 const V8 gp_dx = g_power * dx;
                 m0 += g_power;
                 m1 += gp_dx;
