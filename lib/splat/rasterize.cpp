@@ -145,14 +145,18 @@ void RenderBackwardT(const GaussiansT<S>& gaussians, const Camera& camera, const
                              static_cast<S>(options.background[2])};
     const int64_t num_pairs = static_cast<int64_t>(st.tile_entries.size());
     // Every slot is written by its tile (zeros past the tile's last contributor): no fill here.
-    std::unique_ptr<S[]> pair_grads(new S[static_cast<size_t>(num_pairs) * kPairGrads]);
+    // Scratch kept in the state (grown, never shrunk or filled), so an optimisation loop allocates nothing.
+    if (st.pair_grads.size() < static_cast<size_t>(num_pairs) * kPairGrads) {
+        st.pair_grads.resize(static_cast<size_t>(num_pairs) * kPairGrads);
+    }
+    S* const pair_grads = st.pair_grads.data();
     tbb::parallel_for(tbb::blocked_range<int>(0, st.tiles_x * st.tiles_y, 1),
                       [&](const tbb::blocked_range<int>& range) {
                           for (int t = range.begin(); t < range.end(); ++t) {
-                              BackwardTile<S>(t, background, st, grad_output, pair_grads.get());
+                              BackwardTile<S>(t, background, st, grad_output, pair_grads);
                           }
                       });
-    BackwardGaussians<S>(gaussians, ConvertCamera<S>(camera), options, st, pair_grads.get(), grads);
+    BackwardGaussians<S>(gaussians, ConvertCamera<S>(camera), options, st, pair_grads, grads);
 }
 
 template void RenderT<float>(const GaussiansT<float>&, const Camera&, const RenderOptions&, ImagesT<float>*,

@@ -50,7 +50,8 @@ struct RenderOutput {
 };
 
 // Everything the backward pass needs from the forward pass (projected 2D quantities, tile lists, final
-// transmittance and last contributor per pixel). Opaque; reuse one across iterations to avoid reallocations.
+// transmittance and last contributor per pixel) and the backward's scratch. Opaque; reuse one across
+// iterations to avoid reallocations; one Render or RenderBackward at a time per state.
 class RenderState {
   public:
     RenderState();

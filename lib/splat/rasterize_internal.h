@@ -134,6 +134,8 @@ struct StateT {
     std::vector<S> weight_sum;              // Σ α T
     std::vector<S> depth;                   // D = Σ α T z
     std::vector<int32_t> last;              // contributors end (index into the tile's list + 1)
+    // Scratch of the backward pass (per-pair partial derivatives): one backward at a time per state.
+    mutable std::vector<S> pair_grads;
 };
 
 // ---- Stages (each in its own file) ----
