@@ -200,14 +200,15 @@ Eigen::MatrixXf MiniLmEncoder::Forward(const std::vector<std::vector<int32_t>>& 
     const kernels::Table& k = Kernels();
     k.layer_norm(emb_norm_.gamma.data(), emb_norm_.beta.data(), total, x.data());
     const std::vector<int64_t> offsets64(offsets.begin(), offsets.end());
+    std::vector<kernels::LayerWeights> weights;
     for (const Layer& layer : layers_) {
-        const kernels::LayerWeights w{
-            layer.qkv_w.data(),           layer.qkv_b.data(),          layer.out_w.data(),
-            layer.out_b.data(),           layer.attn_norm.gamma.data(), layer.attn_norm.beta.data(),
-            layer.inter_w.data(),         layer.inter_b.data(),        layer.ffn_out_w.data(),
-            layer.ffn_out_b.data(),       layer.out_norm.gamma.data(), layer.out_norm.beta.data()};
-        k.encoder_layer(w, offsets64.data(), static_cast<int64_t>(seqs.size()), x.data());
+        weights.push_back({layer.qkv_w.data(), layer.qkv_b.data(), layer.out_w.data(), layer.out_b.data(),
+                           layer.attn_norm.gamma.data(), layer.attn_norm.beta.data(), layer.inter_w.data(),
+                           layer.inter_b.data(), layer.ffn_out_w.data(), layer.ffn_out_b.data(),
+                           layer.out_norm.gamma.data(), layer.out_norm.beta.data()});
     }
+    k.encoder_layers(weights.data(), static_cast<int64_t>(weights.size()), offsets64.data(),
+                     static_cast<int64_t>(seqs.size()), x.data());
     // Mean over each sequence's tokens ([CLS] and [SEP] included, as sentence-transformers' attention mask
     // covers them), then unit length.
     Eigen::MatrixXf pooled(static_cast<Eigen::Index>(seqs.size()), kDim);

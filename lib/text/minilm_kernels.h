@@ -42,9 +42,10 @@ struct Table {
     const char* isa;
     // x (rows × kDim) ← LayerNorm(x)·gamma + beta per row (eps 1e-12).
     void (*layer_norm)(const float* gamma, const float* beta, int64_t rows, float* x);
-    // One BERT encoder layer in place on x (offsets[num_seqs] × kDim): sequence s is rows
+    // num_layers BERT encoder layers in turn, in place on x (offsets[num_seqs] × kDim): sequence s is rows
     // offsets[s] … offsets[s+1]−1 and attends only to its own rows.
-    void (*encoder_layer)(const LayerWeights& w, const int64_t* offsets, int64_t num_seqs, float* x);
+    void (*encoder_layers)(const LayerWeights* layers, int64_t num_layers, const int64_t* offsets,
+                           int64_t num_seqs, float* x);
     // x[i] ← ½x(1 + erf(x/√2)) for n values (the exact-erf GELU; relative error ≤ 2e-6 for x > −5,
     // absolute ≤ 4e-7).
     void (*gelu)(float* x, int64_t n);

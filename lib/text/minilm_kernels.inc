@@ -319,28 +319,42 @@ void LayerNorm(const float* gamma, const float* beta, int64_t rows, float* x) {
     }
 }
 
-void EncoderLayer(const LayerWeights& w, const int64_t* offsets, int64_t num_seqs, float* x) {
+// The layers' buffers, allocated once per pass.
+struct LayerScratch {
+    RowMatrix qkv, ctx, ffn;
+    AttentionScratch attention;
+};
+
+void EncoderLayer(const LayerWeights& w, const int64_t* offsets, int64_t num_seqs, float* x,
+                  LayerScratch& t) {
     const Index total = static_cast<Index>(offsets[num_seqs]);
-    RowMatrix qkv(total, 3 * kDim), ctx(total, kDim), ffn(total, kIntermediate);
-    AttentionScratch scratch;
-    Dense<Epilogue::kStore>(x, total, kDim, w.qkv_w, w.qkv_b, 3 * kDim, qkv.data());
+    t.qkv.resize(total, 3 * kDim);
+    t.ctx.resize(total, kDim);
+    t.ffn.resize(total, kIntermediate);
+    Dense<Epilogue::kStore>(x, total, kDim, w.qkv_w, w.qkv_b, 3 * kDim, t.qkv.data());
     for (int64_t s = 0; s < num_seqs; ++s) {
-        Attention(qkv.data() + offsets[s] * 3 * kDim, static_cast<Index>(offsets[s + 1] - offsets[s]),
-                  ctx.data() + offsets[s] * kDim, scratch);
+        Attention(t.qkv.data() + offsets[s] * 3 * kDim, static_cast<Index>(offsets[s + 1] - offsets[s]),
+                  t.ctx.data() + offsets[s] * kDim, t.attention);
     }
-    Dense<Epilogue::kAdd>(ctx.data(), total, kDim, w.out_w, w.out_b, kDim, x);  // + residual
+    Dense<Epilogue::kAdd>(t.ctx.data(), total, kDim, w.out_w, w.out_b, kDim, x);  // + residual
     LayerNorm(w.attn_gamma, w.attn_beta, total, x);
     // Feed-forward with the exact (erf) GELU that BERT's "gelu" activation means.
-    Dense<Epilogue::kStore>(x, total, kDim, w.inter_w, w.inter_b, kIntermediate, ffn.data());
-    GeluN(ffn.data(), ffn.size());
-    Dense<Epilogue::kAdd>(ffn.data(), total, kIntermediate, w.ffn_out_w, w.ffn_out_b, kDim, x);
+    Dense<Epilogue::kStore>(x, total, kDim, w.inter_w, w.inter_b, kIntermediate, t.ffn.data());
+    GeluN(t.ffn.data(), t.ffn.size());
+    Dense<Epilogue::kAdd>(t.ffn.data(), total, kIntermediate, w.ffn_out_w, w.ffn_out_b, kDim, x);
     LayerNorm(w.out_gamma, w.out_beta, total, x);
+}
+
+void EncoderLayers(const LayerWeights* layers, int64_t num_layers, const int64_t* offsets, int64_t num_seqs,
+                   float* x) {
+    LayerScratch scratch;
+    for (int64_t l = 0; l < num_layers; ++l) EncoderLayer(layers[l], offsets, num_seqs, x, scratch);
 }
 
 }  // namespace
 
 const Table& GH_MINILM_TABLE() {
-    static const Table table{GH_MINILM_ISA_NAME, &LayerNorm, &EncoderLayer, &GeluN};
+    static const Table table{GH_MINILM_ISA_NAME, &LayerNorm, &EncoderLayers, &GeluN};
     return table;
 }
 
