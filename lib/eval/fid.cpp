@@ -3,6 +3,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -26,6 +28,11 @@ constexpr int64_t kColsPerTask = 128;
 // the lower triangle's row blocks handed to the cores (kTilesPerBlock register tiles tall, in L2).
 constexpr int64_t kPanelRows = 384;
 constexpr int64_t kTilesPerBlock = 12;
+// Blocked tridiagonalisation (SymmetricEigenvalues): from this size, with panels of this many reflectors and
+// the symmetric products split into this many pieces.
+constexpr int64_t kBlockedTridiagonalFromDim = 256;
+constexpr int64_t kTridiagonalPanel = 32;
+constexpr int64_t kSymvPieces = 8;
 
 // The lower triangle of (X − 1 meanᵀ)ᵀ (X − 1 meanᵀ) for row-major X (n×d; mean may be null). Each panel of
 // kPanelRows centred rows is packed once into the kernel's strips, then the lower triangle's row blocks take
@@ -109,6 +116,93 @@ Moments ComputeMoments(const RowMatrixXd& x) {
 
 namespace {
 
+// Eigenvalues (ascending) of the symmetric d×d `a` (lower triangle read). From kBlockedTridiagonalFromDim
+// dimensions a blocked Householder reduction to tridiagonal form (LAPACK dsytrd / dlatrd, lower): panels of
+// kTridiagonalPanel reflectors accumulated as A − V Wᵀ − W Vᵀ, so each column costs one symmetric
+// matrix-vector product (split over the cores in fixed column pieces of equal area, summed in piece order)
+// and each panel one rank-2k update (fixed column blocks); Eigen's unblocked reduction reads and writes the
+// whole trailing triangle per column on one core. Then the tridiagonal QR of Eigen, values only.
+Eigen::VectorXd SymmetricEigenvalues(Eigen::MatrixXd a) {
+    const kernels::Table& k = kernels::Best();
+    const int64_t n = a.rows();
+    Eigen::VectorXd values(n);
+    if (n < kBlockedTridiagonalFromDim) {
+        if (!k.symmetric_eigenvalues(a.data(), n, values.data())) throw Error("FID: eigenvalue solver failed");
+        return values;
+    }
+    const int64_t nb = kTridiagonalPanel;
+    Eigen::VectorXd diag(n), sub(n - 1), w(n);
+    Eigen::MatrixXd v(n, nb), wm(n, nb), partial(n, kSymvPieces);
+    for (int64_t k0 = 0; k0 < n - 1; k0 += nb) {
+        const int64_t b = std::min(nb, n - 1 - k0);
+        v.setZero();
+        wm.setZero();
+        for (int64_t jj = 0; jj < b; ++jj) {
+            const int64_t j = k0 + jj, m = n - j - 1;
+            // This panel's earlier reflectors, not yet applied to column j.
+            if (jj > 0) {
+                a.col(j).tail(m + 1) -= v.block(j, 0, m + 1, jj) * wm.row(j).head(jj).transpose() +
+                                        wm.block(j, 0, m + 1, jj) * v.row(j).head(jj).transpose();
+            }
+            diag[j] = a(j, j);
+            // Householder reflector H = I − τ u uᵀ with H x = β e1 for x = A[j+1:, j] (LAPACK dlarfg).
+            auto x = a.col(j).segment(j + 1, m);
+            const double alpha = x[0], xnorm = m > 1 ? x.tail(m - 1).norm() : 0.0;
+            double tau = 0, beta = alpha;
+            if (xnorm != 0) {
+                beta = -std::copysign(std::hypot(alpha, xnorm), alpha);
+                tau = (beta - alpha) / beta;
+                x.tail(m - 1) /= alpha - beta;
+            }
+            x[0] = 1;
+            sub[j] = beta;
+            // w = τ A u for the current trailing A = A_mem − V Wᵀ − W Vᵀ, then w −= (τ/2)(wᵀu) u.
+            const double* trailing = a.data() + (j + 1) * n + (j + 1);
+            auto y = w.head(m);
+            if (m < kBlockedTridiagonalFromDim) {
+                y.setZero();
+                k.symv_columns(trailing, n, m, x.data(), 0, m, y.data());
+            } else {
+                partial.topRows(m).setZero();
+                tbb::parallel_for(int64_t{0}, kSymvPieces, [&](int64_t p) {
+                    // Equal-area pieces of the trailing triangle: column c0 = m (1 − √(1 − p/P)).
+                    const auto edge = [&](int64_t q) {
+                        return q == kSymvPieces ? m
+                                                : static_cast<int64_t>(static_cast<double>(m) *
+                                                                       (1.0 - std::sqrt(1.0 - static_cast<double>(q) /
+                                                                                                  kSymvPieces)));
+                    };
+                    k.symv_columns(trailing, n, m, x.data(), edge(p), edge(p + 1), partial.col(p).data());
+                });
+                y = partial.col(0).head(m);
+                for (int64_t p = 1; p < kSymvPieces; ++p) y += partial.col(p).head(m);
+            }
+            if (jj > 0) {
+                const Eigen::VectorXd wu = wm.block(j + 1, 0, m, jj).transpose() * x;
+                const Eigen::VectorXd vu = v.block(j + 1, 0, m, jj).transpose() * x;
+                y -= v.block(j + 1, 0, m, jj) * wu + wm.block(j + 1, 0, m, jj) * vu;
+            }
+            y *= tau;
+            y -= (0.5 * tau * y.dot(x)) * x;
+            v.col(jj).segment(j + 1, m) = x;
+            wm.col(jj).segment(j + 1, m) = y;
+        }
+        // The panel's reflectors on the trailing matrix, in fixed column blocks.
+        const int64_t s = k0 + b, m = n - s;
+        if (m <= 0) continue;
+        const int64_t tasks = (m + kColsPerTask - 1) / kColsPerTask;
+        tbb::parallel_for(int64_t{0}, tasks, [&](int64_t t) {
+            k.syr2k_columns(a.data() + s * n + s, n, m, v.data() + s, wm.data() + s, n, b, t * kColsPerTask,
+                            std::min(m, (t + 1) * kColsPerTask));
+        });
+    }
+    diag[n - 1] = a(n - 1, n - 1);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
+    es.computeFromTridiagonal(diag, sub, Eigen::EigenvaluesOnly);
+    if (es.info() != Eigen::Success) throw Error("FID: eigenvalue solver failed");
+    return es.eigenvalues();
+}
+
 // A square-root factor B of a covariance (B Bᵀ = Σ up to rounding) and how far Σ is from semi-definite.
 struct Factor {
     Eigen::MatrixXd b;
@@ -156,9 +250,8 @@ double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd
     // Mᵀ = B1ᵀ B2 in column-major storage is M = B2ᵀ B1 row-major: the rows the Gram kernel takes for Mᵀ M.
     const Eigen::MatrixXd mt = ProductTn(f1.b, f2.b, f1.lower);
     if (method == SqrtMethod::kEigenvalues || (method == SqrtMethod::kAuto && d > kExactUpToDim)) {
-        const Eigen::MatrixXd c = GramLower(mt.data(), d, d, nullptr);  // lower triangle: all the solver reads
-        Eigen::VectorXd mu(d);
-        if (!k.symmetric_eigenvalues(c.data(), d, mu.data())) throw Error("FID: eigenvalue solver failed");
+        // Lower triangle only: all the solver reads.
+        const Eigen::VectorXd mu = SymmetricEigenvalues(GramLower(mt.data(), d, d, nullptr));
         const double trace = mu.cwiseMax(0.0).cwiseSqrt().sum();
         if (method == SqrtMethod::kEigenvalues) {
             if (used_singular_values) *used_singular_values = false;

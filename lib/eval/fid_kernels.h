@@ -25,6 +25,15 @@ struct Table {
                        bool lower);
     // Eigenvalues (ascending) of the symmetric d×d `a`; false when the solver did not converge.
     bool (*symmetric_eigenvalues)(const double* a, int64_t d, double* values);
+    // The two halves of a blocked Householder tridiagonalisation's work on a symmetric m×m matrix A (lower
+    // triangle, column-major, leading dimension lda). symv_columns: y += A[:, c0:c1]-part of A·v, i.e. for each
+    // column c in [c0, c1), y[c] += A[c:, c]·v[c:] and y[c+1:] += A[c+1:, c]·v[c] (partial products that sum
+    // to A·v over a split of the columns). syr2k_columns: A[c0:, c0:c1] −= V[c0:] W[c0:c1]ᵀ + W[c0:] V[c0:c1]ᵀ
+    // for m×k V, W (leading dimension ldvw); entries above the diagonal inside the block are written too.
+    void (*symv_columns)(const double* a, int64_t lda, int64_t m, const double* v, int64_t c0, int64_t c1,
+                         double* y);
+    void (*syr2k_columns)(double* a, int64_t lda, int64_t m, const double* v, const double* w, int64_t ldvw,
+                          int64_t k, int64_t c0, int64_t c1);
     // Singular values (ascending) of the d×d `a`, to an absolute accuracy of a small multiple of ε‖a‖
     // (Householder bidiagonalisation, then the bidiagonal's values); false when the solver did not converge.
     bool (*singular_values)(const double* a, int64_t d, double* values);

@@ -117,6 +117,30 @@ void ProductTn(const double* a, const double* b, int64_t d, int64_t c0, int64_t 
     }
 }
 
+void SymvColumns(const double* a, int64_t lda, int64_t m, const double* v, int64_t c0, int64_t c1, double* y) {
+    const Eigen::Map<const Eigen::VectorXd> vm(v, static_cast<Index>(m));
+    Eigen::Map<Eigen::VectorXd> ym(y, static_cast<Index>(m));
+    for (int64_t c = c0; c < c1; ++c) {
+        const Index len = static_cast<Index>(m - c);
+        const Eigen::Map<const Eigen::VectorXd> col(a + c * lda + c, len);
+        ym[c] += col.dot(vm.segment(c, len));
+        if (len > 1) ym.segment(c + 1, len - 1) += col.tail(len - 1) * vm[c];
+    }
+}
+
+void Syr2kColumns(double* a, int64_t lda, int64_t m, const double* v, const double* w, int64_t ldvw, int64_t k,
+                  int64_t c0, int64_t c1) {
+    using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
+    const Strided vm(v, static_cast<Index>(m), static_cast<Index>(k), Eigen::OuterStride<>(ldvw));
+    const Strided wm(w, static_cast<Index>(m), static_cast<Index>(k), Eigen::OuterStride<>(ldvw));
+    Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> am(a, static_cast<Index>(m), static_cast<Index>(m),
+                                                           Eigen::OuterStride<>(lda));
+    const Index r = static_cast<Index>(c0), rows = static_cast<Index>(m - c0), cols = static_cast<Index>(c1 - c0);
+    auto block = am.block(r, r, rows, cols);
+    block.noalias() -= vm.middleRows(r, rows) * wm.middleRows(r, cols).transpose();
+    block.noalias() -= wm.middleRows(r, rows) * vm.middleRows(r, cols).transpose();
+}
+
 bool SymmetricEigenvalues(const double* a, int64_t d, double* values) {
     const Index n = static_cast<Index>(d);
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(ColMap(a, n, n), Eigen::EigenvaluesOnly);
@@ -176,9 +200,9 @@ void SemidefiniteFactor(const double* a, int64_t d, double* b, double* min_pivot
 }  // namespace
 
 const Table& GH_FID_TABLE() {
-    static const Table table{GH_FID_ISA_NAME, kLanes,   kTileRows,           kNr,
-                             GramPanel,       ProductTn, SymmetricEigenvalues, SingularValues,
-                             Cholesky,        SemidefiniteFactor};
+    static const Table table{GH_FID_ISA_NAME, kLanes,    kTileRows,           kNr,
+                             GramPanel,       ProductTn, SymmetricEigenvalues, SymvColumns,
+                             Syr2kColumns,    SingularValues, Cholesky,      SemidefiniteFactor};
     return table;
 }
 

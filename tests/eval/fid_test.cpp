@@ -117,6 +117,29 @@ TEST(Fid, AutoKeepsTheFastPathOnWellConditionedSets) {
     EXPECT_NEAR(ra.fid, re.fid, kFastPathTolerance * re.fid);
 }
 
+TEST(Fid, BothPathsMatchCommutingCovariancesAboveTheBlockedSize) {
+    // Diagonal covariances (reflectors that are the identity) in 300 dimensions, where the eigenvalue path's
+    // blocked tridiagonalisation runs: FID = Σ (√a_k − √b_k)².
+    const int64_t d = 300;
+    Moments a, b;
+    a.count = b.count = 1000;
+    a.mean = b.mean = Eigen::VectorXd::Zero(d);
+    Eigen::VectorXd va(d), vb(d);
+    double expected = 0;
+    for (int64_t k = 0; k < d; ++k) {
+        va[k] = 1.0 + 0.01 * static_cast<double>(k);
+        vb[k] = 2.0 - 0.003 * static_cast<double>(k);
+        expected += std::pow(std::sqrt(va[k]) - std::sqrt(vb[k]), 2);
+    }
+    a.cov = va.asDiagonal();
+    b.cov = vb.asDiagonal();
+    for (const SqrtMethod method : {SqrtMethod::kSingularValues, SqrtMethod::kEigenvalues}) {
+        FidOptions options;
+        options.method = method;
+        EXPECT_NEAR(FrechetDistance(a, b, options).fid, expected, 1e-10 * expected);
+    }
+}
+
 TEST(Fid, SemidefiniteCovarianceIsFactoredByPivotedLdlt) {
     Moments a, b;
     a.count = b.count = 1000;
