@@ -244,10 +244,14 @@ TEST(Moments, BlockedCovarianceMatchesDirectFormula) {
 }
 
 TEST(Moments, SameBitsForAnyThreadCount) {
+    // 64 dimensions (singular values) and, above kExactUpToDim, the eigenvalue path's blocked reduction.
     const RowMatrixXd x = Gaussian(6000, 64, 10), y = Gaussian(5000, 64, 11, 0.2);
-    const double many = Fid(x, y);
+    const int64_t d = kExactUpToDim + 40;
+    const RowMatrixXd u = Gaussian(3 * d, d, 14), w = Gaussian(3 * d, d, 15, 0.1);
+    const double many = Fid(x, y), many_wide = Fid(u, w);
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
     EXPECT_EQ(Fid(x, y), many);
+    EXPECT_EQ(Fid(u, w), many_wide);
 }
 
 }  // namespace
