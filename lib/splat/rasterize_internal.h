@@ -151,8 +151,12 @@ void Preprocess(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptio
 template <typename S>
 void BackwardGaussians(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
                        const StateT<S>& st, const S* pair_grads, GradsT<S>* grads);
-// Whether the AVX2/FMA kernels run (x86 CPUs that have them, unless GH_SPLAT_NO_AVX2 is set): tiles.cpp.
+// Whether the AVX2/FMA kernels run (x86 CPUs that have them, unless GH_SPLAT_NO_AVX2 is set), whether the
+// tile kernels run 16-wide on AVX-512 (unless GH_SPLAT_NO_AVX512 is set), and the tile kernels' ISA name:
+// tiles.cpp.
 bool UseAvx2();
+bool UseAvx512();
+const char* TileKernelIsa();
 
 // binning.cpp: visible Gaussians in depth order, then into tiles (tile-major, depth order within a tile).
 template <typename S>

@@ -1,10 +1,10 @@
-// Float tile kernels on GCC/Clang vector extensions, GH_LANES floats per vector (included by tiles.cpp twice:
-// 4 lanes for baseline SSE2, 8 lanes inside `#pragma GCC target("avx2,fma")`, picked at run time). Same
-// arithmetic as the generic scalar loops in tiles.cpp, which serve the double instantiation.
+// Float tile kernels on GCC/Clang vector extensions, GH_LANES floats per vector (included by tiles.cpp three
+// times: 4 lanes for baseline SSE2, 8 inside `#pragma GCC target("avx2,fma")`, 16 under an AVX-512 target,
+// picked at run time). Same arithmetic as the generic scalar loops in tiles.cpp (the double instantiation).
 //
-// A vector covers a block of 4×(GH_LANES/4) pixels (4×2 with AVX2, 4×1 with SSE2) rather than a row of
-// GH_LANES: body Gaussians are small (boxes of ~5×5 pixels at 512²), and square-ish blocks waste fewer lanes
-// on them than 8-pixel rows (measured: docs/benchmarks.md).
+// A vector covers a block of 4×(GH_LANES/4) pixels (4×1 SSE2, 4×2 AVX2, 4×4 AVX-512): body Gaussians are
+// small (a (tile, Gaussian) pair covers ≈ 17 pixels at 100 K @ 512²), and square-ish blocks waste fewer lanes
+// on them than rows of GH_LANES pixels (lane occupancy in docs/splat.md).
 // NOLINT(build/header_guard): meant for multiple inclusion.
 
 typedef float V8 __attribute__((vector_size(GH_LANES * 4)));
@@ -18,7 +18,11 @@ inline I8 Splat8i(int32_t x) { return I8{} + x; }
 
 // x < y ? x : y and x > y ? x : y as single min/max instructions on x86 (the same result for every input,
 // NaN included: minps/maxps return the second operand unless the comparison holds).
-#if defined(__x86_64__) && GH_LANES == 8
+#if defined(__x86_64__) && GH_LANES == 16
+// (all 16 lanes, the current rounding mode: _mm512_min_ps without its undefined pass-through operand)
+inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps512_mask(x, y, x, 0xffff, 4); }
+inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps512_mask(x, y, x, 0xffff, 4); }
+#elif defined(__x86_64__) && GH_LANES == 8
 inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps256(x, y); }
 inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps256(x, y); }
 #elif defined(__x86_64__)
@@ -318,7 +322,12 @@ inline void ReduceAccumulators(const V8 acc[kPairGrads], float* dst) {
     typedef float V4 __attribute__((vector_size(16)));
     V4 h[12];
     for (int k = 0; k < kPairGrads; ++k) {
-#if GH_LANES == 8
+#if GH_LANES == 16
+        typedef float V8h __attribute__((vector_size(32)));
+        const V8h e = __builtin_shufflevector(acc[k], acc[k], 0, 1, 2, 3, 4, 5, 6, 7) +
+                      __builtin_shufflevector(acc[k], acc[k], 8, 9, 10, 11, 12, 13, 14, 15);
+        h[k] = __builtin_shufflevector(e, e, 0, 1, 2, 3) + __builtin_shufflevector(e, e, 4, 5, 6, 7);
+#elif GH_LANES == 8
         h[k] = __builtin_shufflevector(acc[k], acc[k], 0, 1, 2, 3) + __builtin_shufflevector(acc[k], acc[k], 4, 5, 6, 7);
 #else
         h[k] = acc[k];

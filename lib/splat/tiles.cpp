@@ -237,6 +237,18 @@ namespace avx2 {
 #pragma GCC pop_options
 #endif
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define GH_SPLAT_HAVE_AVX512 1
+#pragma GCC push_options
+#pragma GCC target("avx512f,avx512dq,avx512vl,avx2,fma")
+namespace avx512 {
+#define GH_LANES 16
+#include "splat/tile_kernels.inc"
+#undef GH_LANES
+}  // namespace avx512
+#pragma GCC pop_options
+#endif
+
 // AVX2 kernels when the CPU has them. The build has no -march flag: fixed-size Eigen members change alignment
 // (and so struct layout) with AVX, so only these Eigen-free functions are compiled for it.
 bool UseAvx2() {
@@ -250,9 +262,26 @@ bool UseAvx2() {
 #endif
 }
 
+// The 16-lane (4×4-block) tile kernels where AVX-512 is there; GH_SPLAT_NO_AVX512=1 (or GH_SPLAT_NO_AVX2=1)
+// falls back. The projection stays on 8 lanes (UseAvx2): its share is small and its helpers are 8-wide.
+bool UseAvx512() {
+#ifdef GH_SPLAT_HAVE_AVX512
+    static const bool has = UseAvx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+                            __builtin_cpu_supports("avx512vl") && std::getenv("GH_SPLAT_NO_AVX512") == nullptr;
+    return has;
+#else
+    return false;
+#endif
+}
+
+const char* TileKernelIsa() { return UseAvx512() ? "avx512" : UseAvx2() ? "avx2" : "sse2"; }
+
 template <>
 void ForwardTile<float>(int tile, const float background[3], bool write_state, StateT<float>* st,
                         ImagesT<float>* out) {
+#ifdef GH_SPLAT_HAVE_AVX512
+    if (UseAvx512()) return avx512::ForwardTileF(tile, background, write_state, st, out);
+#endif
 #ifdef GH_SPLAT_HAVE_AVX2
     if (UseAvx2()) return avx2::ForwardTileF(tile, background, write_state, st, out);
 #endif
@@ -262,6 +291,9 @@ void ForwardTile<float>(int tile, const float background[3], bool write_state, S
 template <>
 void BackwardTile<float>(int tile, const float background[3], const StateT<float>& st,
                          const GradImagesT<float>& grad_out, float* pair_grads) {
+#ifdef GH_SPLAT_HAVE_AVX512
+    if (UseAvx512()) return avx512::BackwardTileF(tile, background, st, grad_out, pair_grads);
+#endif
 #ifdef GH_SPLAT_HAVE_AVX2
     if (UseAvx2()) return avx2::BackwardTileF(tile, background, st, grad_out, pair_grads);
 #endif
