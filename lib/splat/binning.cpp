@@ -24,41 +24,51 @@ constexpr int kSortChunks = 8;  // fewer for the sort: its serial offset pass is
 
 inline int64_t ChunkBegin(int64_t n, int chunk, int chunks = kChunks) { return n * chunk / chunks; }
 
-// Stable LSD radix sort of 32-bit keys carrying 32-bit values (11-bit digits, three passes). Each pass counts
-// digits per chunk in parallel, turns the (digit, chunk) counts into offsets in that order, and scatters the
-// chunks in parallel: stable, so ties keep their (index) order.
-void RadixSort(std::vector<uint32_t>* keys, std::vector<int32_t>* values, std::vector<uint32_t>* keys_tmp,
-               std::vector<int32_t>* values_tmp) {
+// Stable LSD radix sort of 32-bit keys carrying 32-bit values. Only the bits in which the keys differ are
+// sorted (keys − min, in as few passes of ≤ 12-bit digits as that range needs: a body's depths span a factor
+// of ~2, so 23 bits in 2 passes instead of 32 in 3). Each pass counts digits per chunk in parallel, turns the
+// (digit, chunk) counts into offsets in that order, and scatters the chunks in parallel: stable, so ties keep
+// their (index) order, and independent of the thread count.
+void RadixSort(uint32_t min_key, uint32_t max_key, std::vector<uint32_t>* keys, std::vector<int32_t>* values,
+               std::vector<uint32_t>* keys_tmp, std::vector<int32_t>* values_tmp) {
     const int64_t n = static_cast<int64_t>(keys->size());
+    const uint32_t range = max_key - min_key;
+    int bits = 0;
+    while (bits < 32 && (range >> bits) != 0) ++bits;
+    if (n < 2 || bits == 0) return;  // already in (index) order
+    const int passes = (bits + 11) / 12, digit_bits = (bits + passes - 1) / passes;
+    const int buckets = 1 << digit_bits;
     keys_tmp->resize(static_cast<size_t>(n));
     values_tmp->resize(static_cast<size_t>(n));
-    constexpr int kBits = 11, kBuckets = 1 << kBits;
-    std::vector<int64_t> count(static_cast<size_t>(kSortChunks) * kBuckets);
-    for (int shift = 0; shift < 32; shift += kBits) {
+    std::vector<int64_t> count(static_cast<size_t>(kSortChunks) * buckets);
+    for (int pass = 0; pass < passes; ++pass) {
+        const int shift = pass * digit_bits;
+        const uint32_t mask = static_cast<uint32_t>(buckets - 1);
         const uint32_t* k_in = keys->data();
         const int32_t* v_in = values->data();
         uint32_t* k_out = keys_tmp->data();
         int32_t* v_out = values_tmp->data();
+        auto digit = [&](int64_t i) { return ((k_in[i] - min_key) >> shift) & mask; };
         tbb::parallel_for(0, kSortChunks, [&](int chunk) {
-            int64_t* c = count.data() + static_cast<size_t>(chunk) * kBuckets;
-            std::fill(c, c + kBuckets, 0);
+            int64_t* c = count.data() + static_cast<size_t>(chunk) * buckets;
+            std::fill(c, c + buckets, 0);
             for (int64_t i = ChunkBegin(n, chunk, kSortChunks); i < ChunkBegin(n, chunk + 1, kSortChunks); ++i) {
-                ++c[(k_in[i] >> shift) & (kBuckets - 1)];
+                ++c[digit(i)];
             }
         });
         int64_t run = 0;
-        for (int d = 0; d < kBuckets; ++d) {
+        for (int d = 0; d < buckets; ++d) {
             for (int chunk = 0; chunk < kSortChunks; ++chunk) {
-                int64_t& c = count[static_cast<size_t>(chunk) * kBuckets + d];
+                int64_t& c = count[static_cast<size_t>(chunk) * buckets + d];
                 const int64_t here = c;
                 c = run;
                 run += here;
             }
         }
         tbb::parallel_for(0, kSortChunks, [&](int chunk) {
-            int64_t* c = count.data() + static_cast<size_t>(chunk) * kBuckets;
+            int64_t* c = count.data() + static_cast<size_t>(chunk) * buckets;
             for (int64_t i = ChunkBegin(n, chunk, kSortChunks); i < ChunkBegin(n, chunk + 1, kSortChunks); ++i) {
-                const int64_t dst = c[(k_in[i] >> shift) & (kBuckets - 1)]++;
+                const int64_t dst = c[digit(i)]++;
                 k_out[dst] = k_in[i];
                 v_out[dst] = v_in[i];
             }
@@ -86,12 +96,27 @@ void BinTiles(StateT<S>* st) {
     const int64_t n = st->count;
     // Visible Gaussians in index order with their depth keys: count per chunk, offsets, fill (parallel).
     std::array<int64_t, kChunks + 1> start{};
+    std::array<uint32_t, kChunks> lo, hi;
     tbb::parallel_for(0, kChunks, [&](int chunk) {
         int64_t visible = 0;
-        for (int64_t i = ChunkBegin(n, chunk); i < ChunkBegin(n, chunk + 1); ++i) visible += st->status[i] == kVisible;
+        uint32_t k_lo = ~0u, k_hi = 0;
+        for (int64_t i = ChunkBegin(n, chunk); i < ChunkBegin(n, chunk + 1); ++i) {
+            if (st->status[i] != kVisible) continue;
+            ++visible;
+            const uint32_t key = DepthKey(static_cast<double>(st->splats[i].depth));
+            k_lo = std::min(k_lo, key);
+            k_hi = std::max(k_hi, key);
+        }
         start[chunk + 1] = visible;
+        lo[chunk] = k_lo;
+        hi[chunk] = k_hi;
     });
-    for (int chunk = 0; chunk < kChunks; ++chunk) start[chunk + 1] += start[chunk];
+    uint32_t min_key = ~0u, max_key = 0;
+    for (int chunk = 0; chunk < kChunks; ++chunk) {
+        start[chunk + 1] += start[chunk];
+        min_key = std::min(min_key, lo[chunk]);
+        max_key = std::max(max_key, hi[chunk]);
+    }
     st->order.resize(static_cast<size_t>(start[kChunks]));
     st->sort_keys.resize(static_cast<size_t>(start[kChunks]));
     tbb::parallel_for(0, kChunks, [&](int chunk) {
@@ -102,7 +127,7 @@ void BinTiles(StateT<S>* st) {
             st->sort_keys[out++] = DepthKey(static_cast<double>(st->splats[i].depth));
         }
     });
-    RadixSort(&st->sort_keys, &st->order, &st->sort_keys_tmp, &st->sort_values_tmp);
+    RadixSort(min_key, max_key, &st->sort_keys, &st->order, &st->sort_keys_tmp, &st->sort_values_tmp);
     const int64_t m = static_cast<int64_t>(st->order.size());
     st->sorted.resize(static_cast<size_t>(m));
     const int num_tiles = st->tiles_x * st->tiles_y;
