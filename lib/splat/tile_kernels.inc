@@ -193,7 +193,11 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
         const I8 index = Splat8i(static_cast<int32_t>(e - begin + 1));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;
-        const I8 vx0 = Splat8i(box.lx0), vx1 = Splat8i(box.lx1), vy0 = Splat8i(box.ly0), vy1 = Splat8i(box.ly1);
+        const I8 vy0 = Splat8i(box.ly0), vy1 = Splat8i(box.ly1);
+        I8 in_cols[kBlocksX];  // the box's columns, per block column (computed once per pair)
+        for (int bx = box.bx0; bx <= box.bx1; ++bx) {
+            in_cols[bx] = (lanes.lx[bx] >= Splat8i(box.lx0)) & (lanes.lx[bx] <= Splat8i(box.lx1));
+        }
         I8 stopped = Splat8i(0);
         for (int by = box.by0; by <= box.by1; ++by) {
             int b0, b1;
@@ -207,7 +211,7 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
                 const V8 power = Power(dx, a, c_dy2, b_dy);
                 const V8 g = o * ExpNonPositive8(power);
                 const V8 alpha = Min8(g, max_alpha);
-                const I8 in_box = in_rows & (lanes.lx[bx] >= vx0) & (lanes.lx[bx] <= vx1);
+                const I8 in_box = in_rows & in_cols[bx];
                 const I8 ok = in_box & live[k] & (power <= zero) & (alpha >= min_alpha);
                 const V8 t = trans[k];
                 const V8 next_t = t * (one - alpha);
@@ -398,7 +402,11 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
         const I8 index = Splat8i(static_cast<int32_t>(e - begin));
         const float u = s.u, v = s.v, a = s.a, b = s.b, c = s.c, o = s.opacity;
         const float col_r = s.color[0], col_g = s.color[1], col_b = s.color[2], z = s.depth;
-        const I8 vx0 = Splat8i(box.lx0), vx1 = Splat8i(box.lx1), vy0 = Splat8i(box.ly0), vy1 = Splat8i(box.ly1);
+        const I8 vy0 = Splat8i(box.ly0), vy1 = Splat8i(box.ly1);
+        I8 in_cols[kBlocksX];  // the box's columns, per block column (computed once per pair)
+        for (int bx = box.bx0; bx <= box.bx1; ++bx) {
+            in_cols[bx] = (lanes.lx[bx] >= Splat8i(box.lx0)) & (lanes.lx[bx] <= Splat8i(box.lx1));
+        }
         V8 acc[kPairGrads];
         for (auto& x : acc) x = zero;
         for (int by = box.by0; by <= box.by1; ++by) {
@@ -417,7 +425,7 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
                 const V8 gauss = ExpNonPositive8(power);
                 const V8 raw_alpha = o * gauss;
                 const V8 alpha = Min8(raw_alpha, max_alpha);
-                const I8 in_box = in_rows & (lanes.lx[bx] >= vx0) & (lanes.lx[bx] <= vx1);
+                const I8 in_box = in_rows & in_cols[bx];
                 const I8 use = in_box & (index < last[k]) & (power <= zero) & (alpha >= min_alpha);
                 const V8 inv_one_minus = one / (one - alpha);
                 const V8 t_here = trans[k] * inv_one_minus;
