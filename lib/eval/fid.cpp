@@ -203,6 +203,123 @@ Eigen::VectorXd SymmetricEigenvalues(Eigen::MatrixXd a) {
     return es.eigenvalues();
 }
 
+// The Householder vector of x in place (LAPACK dlarfg): returns τ and sets *beta, so that (I − τ u uᵀ) x = β e1
+// with u = x after the call (u[0] = 1).
+template <class Segment>
+double Householder(Segment x, double* beta) {
+    const int64_t m = x.size();
+    const double alpha = x[0], xnorm = m > 1 ? x.tail(m - 1).norm() : 0.0;
+    *beta = alpha;
+    x[0] = 1;
+    if (xnorm == 0) return 0.0;
+    *beta = -std::copysign(std::hypot(alpha, xnorm), alpha);
+    x.tail(m - 1) /= alpha - *beta;
+    return (*beta - alpha) / *beta;
+}
+
+// Fixed pieces [Edge(q), Edge(q + 1)) of a range of n, the same for any thread count.
+int64_t Edge(int64_t n, int64_t q, int64_t pieces) { return n * q / pieces; }
+
+// Singular values (ascending) of the square d×d `a`, with an absolute error of a small multiple of ε‖a‖. From
+// kBlockedTridiagonalFromDim dimensions a blocked Householder bidiagonalisation (LAPACK dgebrd / dlabrd,
+// upper): panels of kTridiagonalPanel reflector pairs kept as A − U Yᵀ − X Vᵀ, so each column costs one
+// Aᵀu and one A v over the trailing matrix (split over the cores in fixed pieces; every output entry is one
+// piece's) and each panel two rank-k products (fixed column blocks); Eigen's bidiagonalisation runs its
+// matrix-vector half on one core. The bidiagonal's values are the non-negative eigenvalues of its
+// Golub–Kahan form, the zero-diagonal tridiagonal with off-diagonal (d1, e1, d2, e2, …, dn).
+Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
+    const kernels::Table& k = kernels::Best();
+    const int64_t n = input.rows();
+    Eigen::VectorXd values(n);
+    if (n < kBlockedTridiagonalFromDim) {
+        if (!k.singular_values(input.data(), n, values.data())) throw Error("FID: singular value solver failed");
+        return values;
+    }
+    const double scale = input.cwiseAbs().maxCoeff();
+    if (!(scale > 0)) {
+        if (scale != 0) throw Error("FID: singular value solver failed");
+        return Eigen::VectorXd::Zero(n);
+    }
+    Eigen::MatrixXd a = input / scale;
+    const int64_t nb = kTridiagonalPanel;
+    Eigen::VectorXd diag(n), super(n - 1), t(n);
+    Eigen::MatrixXd u(n, nb), v(n, nb), x(n, nb), y(n, nb);
+    for (int64_t k0 = 0; k0 < n; k0 += nb) {
+        const int64_t b = std::min(nb, n - k0);
+        u.setZero();
+        v.setZero();
+        x.setZero();
+        y.setZero();
+        for (int64_t ii = 0; ii < b; ++ii) {
+            const int64_t i = k0 + ii, m = n - i;  // rows i…n−1; columns i+1…n−1 are m − 1
+            // Column i under the panel's earlier reflector pairs, then its left reflector.
+            if (ii > 0) {
+                a.col(i).tail(m) -= u.block(i, 0, m, ii) * y.row(i).head(ii).transpose() +
+                                    x.block(i, 0, m, ii) * v.row(i).head(ii).transpose();
+            }
+            auto ui = u.col(ii).segment(i, m);
+            ui = a.col(i).tail(m);
+            double beta = 0;
+            const double tau_q = Householder(ui, &beta);
+            diag[i] = beta;
+            if (i == n - 1) break;
+            // y_i = τq (Aᵀu − Y (Uᵀu) − V (Xᵀu)) over columns i+1…, Aᵀu in fixed column pieces.
+            const int64_t c = m - 1;
+            auto yi = y.col(ii).segment(i + 1, c);
+            const double* right = a.data() + (i + 1) * n + i;  // A[i:, i+1:]
+            tbb::parallel_for(int64_t{0}, kSymvPieces, [&](int64_t p) {
+                k.gemv_t_columns(right, n, m, ui.data(), Edge(c, p, kSymvPieces), Edge(c, p + 1, kSymvPieces),
+                                 yi.data());
+            });
+            if (ii > 0) {
+                const Eigen::VectorXd uu = u.block(i, 0, m, ii).transpose() * ui;
+                const Eigen::VectorXd xu = x.block(i, 0, m, ii).transpose() * ui;
+                yi -= y.block(i + 1, 0, c, ii) * uu + v.block(i + 1, 0, c, ii) * xu;
+            }
+            yi *= tau_q;
+            // Row i under the pairs so far (this left reflector included), then its right reflector.
+            Eigen::VectorXd row = a.row(i).segment(i + 1, c).transpose();
+            row -= y.block(i + 1, 0, c, ii + 1) * u.row(i).head(ii + 1).transpose() +
+                   v.block(i + 1, 0, c, ii) * x.row(i).head(ii).transpose();
+            auto vi = v.col(ii).segment(i + 1, c);
+            vi = row;
+            const double tau_p = Householder(vi, &beta);
+            super[i] = beta;
+            // x_i = τp (A v − U (Yᵀv) − X (Vᵀv)) over rows i+1…, A v in fixed row pieces.
+            auto xi = x.col(ii).segment(i + 1, c);
+            const double* lower = a.data() + (i + 1) * n + (i + 1);  // A[i+1:, i+1:]
+            tbb::parallel_for(int64_t{0}, kSymvPieces, [&](int64_t p) {
+                k.gemv_n_rows(lower, n, c, vi.data(), Edge(c, p, kSymvPieces), Edge(c, p + 1, kSymvPieces),
+                              xi.data());
+            });
+            const Eigen::VectorXd yv = y.block(i + 1, 0, c, ii + 1).transpose() * vi;
+            xi -= u.block(i + 1, 0, c, ii + 1) * yv;
+            if (ii > 0) {
+                const Eigen::VectorXd vv = v.block(i + 1, 0, c, ii).transpose() * vi;
+                xi -= x.block(i + 1, 0, c, ii) * vv;
+            }
+            xi *= tau_p;
+        }
+        // The panel's pairs on the trailing matrix: A[s:, s:] −= U Yᵀ + X Vᵀ, in fixed column blocks.
+        const int64_t s = k0 + b, m = n - s;
+        if (m <= 0) continue;
+        const int64_t tasks = (m + kColsPerTask - 1) / kColsPerTask;
+        tbb::parallel_for(int64_t{0}, tasks, [&](int64_t task) {
+            k.rank2k_columns(a.data() + s * n + s, n, m, u.data() + s, y.data() + s, x.data() + s, v.data() + s, n,
+                             b, task * kColsPerTask, std::min(m, (task + 1) * kColsPerTask));
+        });
+    }
+    Eigen::VectorXd gk_diag = Eigen::VectorXd::Zero(2 * n), gk_sub(2 * n - 1);
+    for (int64_t i = 0; i < n; ++i) {
+        gk_sub[2 * i] = diag[i];
+        if (i + 1 < n) gk_sub[2 * i + 1] = super[i];
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
+    es.computeFromTridiagonal(gk_diag, gk_sub, Eigen::EigenvaluesOnly);
+    if (es.info() != Eigen::Success) throw Error("FID: singular value solver failed");
+    return scale * es.eigenvalues().tail(n).cwiseMax(0.0);
+}
+
 // A square-root factor B of a covariance (B Bᵀ = Σ up to rounding) and how far Σ is from semi-definite.
 struct Factor {
     Eigen::MatrixXd b;
@@ -240,7 +357,6 @@ double ImaginaryPart(const Eigen::MatrixXd& s, const Eigen::MatrixXd& b) {
 // `fid_base` = ‖μ1 − μ2‖² + tr Σ1 + tr Σ2 (the unregularised traces), for kAuto's error test.
 double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd& sigma2, double fid_base,
                             double* imaginary, SqrtMethod method, bool* used_singular_values) {
-    const kernels::Table& k = kernels::Best();
     const int64_t d = sigma1.rows();
     Factor f1, f2;
     tbb::parallel_invoke([&] { f1 = FactorCovariance(sigma1); }, [&] { f2 = FactorCovariance(sigma2); });
@@ -269,10 +385,8 @@ double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd
             return trace;
         }
     }
-    Eigen::VectorXd sigma(d);
-    if (!k.singular_values(mt.data(), d, sigma.data())) throw Error("FID: singular value solver failed");
     if (used_singular_values) *used_singular_values = true;
-    return sigma.sum();
+    return SingularValues(mt).sum();
 }
 
 }  // namespace

@@ -34,6 +34,16 @@ struct Table {
                          double* y);
     void (*syr2k_columns)(double* a, int64_t lda, int64_t m, const double* v, const double* w, int64_t ldvw,
                           int64_t k, int64_t c0, int64_t c1);
+    // The pieces of a blocked bidiagonalisation's work on a column-major matrix A (leading dimension lda):
+    // gemv_t_columns: y[c] = A[0:rows, c]·x for c in [c0, c1); gemv_n_rows: y[r0:r1] = A[r0:r1, 0:cols]·x;
+    // rank2k_columns: A[0:rows, c0:c1] −= P1 Q1[c0:c1]ᵀ + P2 Q2[c0:c1]ᵀ for rows×k P1, P2 and Q1, Q2 whose
+    // rows c0…c1 are used (all four with leading dimension ld).
+    void (*gemv_t_columns)(const double* a, int64_t lda, int64_t rows, const double* x, int64_t c0, int64_t c1,
+                           double* y);
+    void (*gemv_n_rows)(const double* a, int64_t lda, int64_t cols, const double* x, int64_t r0, int64_t r1,
+                        double* y);
+    void (*rank2k_columns)(double* a, int64_t lda, int64_t rows, const double* p1, const double* q1,
+                           const double* p2, const double* q2, int64_t ld, int64_t k, int64_t c0, int64_t c1);
     // Singular values (ascending) of the d×d `a`, to an absolute accuracy of a small multiple of ε‖a‖
     // (Householder bidiagonalisation, then the bidiagonal's values); false when the solver did not converge.
     bool (*singular_values)(const double* a, int64_t d, double* values);

@@ -141,6 +141,33 @@ void Syr2kColumns(double* a, int64_t lda, int64_t m, const double* v, const doub
     block.noalias() -= wm.middleRows(r, rows) * vm.middleRows(r, cols).transpose();
 }
 
+void GemvTColumns(const double* a, int64_t lda, int64_t rows, const double* x, int64_t c0, int64_t c1,
+                  double* y) {
+    const Eigen::Map<const Eigen::VectorXd> xm(x, static_cast<Index>(rows));
+    for (int64_t c = c0; c < c1; ++c) {
+        y[c] = Eigen::Map<const Eigen::VectorXd>(a + c * lda, static_cast<Index>(rows)).dot(xm);
+    }
+}
+
+void GemvNRows(const double* a, int64_t lda, int64_t cols, const double* x, int64_t r0, int64_t r1, double* y) {
+    Eigen::Map<Eigen::VectorXd> ym(y + r0, static_cast<Index>(r1 - r0));
+    ym.setZero();
+    for (int64_t c = 0; c < cols; ++c) {
+        ym += Eigen::Map<const Eigen::VectorXd>(a + c * lda + r0, static_cast<Index>(r1 - r0)) * x[c];
+    }
+}
+
+void Rank2kColumns(double* a, int64_t lda, int64_t rows, const double* p1, const double* q1, const double* p2,
+                   const double* q2, int64_t ld, int64_t k, int64_t c0, int64_t c1) {
+    using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
+    const Index r = static_cast<Index>(rows), nk = static_cast<Index>(k), cols = static_cast<Index>(c1 - c0);
+    const Strided p1m(p1, r, nk, Eigen::OuterStride<>(ld)), p2m(p2, r, nk, Eigen::OuterStride<>(ld));
+    const Strided q1m(q1 + c0, cols, nk, Eigen::OuterStride<>(ld)), q2m(q2 + c0, cols, nk, Eigen::OuterStride<>(ld));
+    Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(a + c0 * lda, r, cols, Eigen::OuterStride<>(lda));
+    block.noalias() -= p1m * q1m.transpose();
+    block.noalias() -= p2m * q2m.transpose();
+}
+
 bool SymmetricEigenvalues(const double* a, int64_t d, double* values) {
     const Index n = static_cast<Index>(d);
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(ColMap(a, n, n), Eigen::EigenvaluesOnly);
@@ -200,9 +227,10 @@ void SemidefiniteFactor(const double* a, int64_t d, double* b, double* min_pivot
 }  // namespace
 
 const Table& GH_FID_TABLE() {
-    static const Table table{GH_FID_ISA_NAME, kLanes,    kTileRows,           kNr,
-                             GramPanel,       ProductTn, SymmetricEigenvalues, SymvColumns,
-                             Syr2kColumns,    SingularValues, Cholesky,      SemidefiniteFactor};
+    static const Table table{GH_FID_ISA_NAME, kLanes,         kTileRows,           kNr,
+                             GramPanel,       ProductTn,      SymmetricEigenvalues, SymvColumns,
+                             Syr2kColumns,    GemvTColumns,   GemvNRows,           Rank2kColumns,
+                             SingularValues,  Cholesky,       SemidefiniteFactor};
     return table;
 }
 

@@ -202,14 +202,19 @@ TEST(Fid, DiagonalCovariancesIncludingSingularOnes) {
 
 TEST(Fid, IllConditionedCovarianceKeepsAccuracy) {
     // Columns scaled over 12 decades (covariance condition ~1e22, beyond float64): the FID of x and 2x is
-    // ‖μ‖² + tr Σ; the cancellation 5 tr Σ − 4 tr √Σ² leaves about 5e-8 relative error (the golden's 7
-    // decades agree with scipy to 1e-13).
-    RowMatrixXd x = Gaussian(2000, 12, 6);
-    for (int k = 0; k < 12; ++k) x.col(k) *= std::pow(10.0, k - 6);
-    const Moments mx = ComputeMoments(x);
-    // ‖μ‖² + tr Σ + tr 4Σ − 2 tr 2Σ = ‖μ‖² + tr Σ
-    const double expected = mx.mean.squaredNorm() + mx.cov.trace();
-    EXPECT_NEAR(Fid(x, 2.0 * x), expected, 1e-6 * expected);
+    // ‖μ‖² + tr Σ (‖μ‖² + tr Σ + tr 4Σ − 2 tr 2Σ), from terms 5× larger. In 12 dimensions (Eigen's solvers)
+    // and in 300 (the blocked bidiagonalisation).
+    for (const int64_t d : {12, 300}) {
+        SCOPED_TRACE(d);
+        RowMatrixXd x = Gaussian(3 * d + 1000, d, 6);
+        for (int64_t k = 0; k < d; ++k) x.col(k) *= std::pow(10.0, 12.0 * static_cast<double>(k) / static_cast<double>(d - 1) - 6.0);
+        const Moments mx = ComputeMoments(x);
+        const double expected = mx.mean.squaredNorm() + mx.cov.trace();
+        FidOptions exact;
+        exact.method = SqrtMethod::kSingularValues;
+        const FidResult r = FrechetDistance(mx, ComputeMoments(2.0 * x), exact);
+        EXPECT_NEAR(r.fid, expected, 1e-13 * expected);
+    }
 }
 
 TEST(Fid, FewerSamplesThanDimensionsIsRegularised) {
