@@ -16,6 +16,12 @@ for _fn, _rec in (("BM_SplatForward", "splat_forward"), ("BM_SplatForwardBackwar
             for _view, _view_name in ((0, "front"), (1, "side")):
                 NAMES[f"{_fn}/{_n}/{_size}/{_view}"] = (_rec, {"view": _view_name})
 
+# One SDS iteration's renderer work: 8 views at 512², forward + backward (RenderViews / RenderViewsBackward);
+# the backward pass alone on one thread (the per-core comparison with a serial peer kernel).
+NAMES["BM_SplatViews8ForwardBackward/6890"] = ("splat_views8_forward_backward", {"views": 8, "width": 512,
+                                                                                  "height": 512})
+NAMES["BM_SplatBackwardOneThread/100000/512"] = ("splat_backward_one_thread", {"threads": 1})
+
 # BM_MiniLmEncode/<0 short prompt (7 tokens), 1 long text (256 tokens)> → minilm_encode, one core.
 NAMES["BM_MiniLmEncode/0"] = ("minilm_encode", {"text": "short", "tokens": 7})
 NAMES["BM_MiniLmEncode/1"] = ("minilm_encode", {"text": "long", "tokens": 256})
@@ -39,6 +45,26 @@ def cpu_name():
     except OSError:
         pass
     return platform.processor()
+
+
+def machine():
+    """CPU, cores, memory, the vector extensions the kernels can pick, and the load when the results were folded
+    (figures from a busy machine are not comparable with an idle one's)."""
+    flags = set()
+    mem_gb = None
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("flags"):
+                flags = set(line.split(":", 1)[1].split())
+                break
+        for line in open("/proc/meminfo"):
+            if line.startswith("MemTotal:"):
+                mem_gb = round(int(line.split()[1]) / 2**20, 1)
+    except OSError:
+        pass
+    isa = [f for f in ("sse2", "avx2", "fma", "avx512f") if f in flags]
+    return {"cpu": cpu_name(), "cores": os.cpu_count(), "memory_gb": mem_gb, "isa": isa,
+            "load_average_1min": round(os.getloadavg()[0], 2), "platform": platform.platform()}
 
 
 def main(out, inputs):
@@ -70,7 +96,7 @@ def main(out, inputs):
             records.append(rec)
             print(f"{name:28s} median {rec['ms_median']:9.3f} ms   min {rec['ms_min']:9.3f} ms   "
                   + " ".join(f"{k}={v}" for k, v in counters.items()))
-    result = {"machine": {"cpu": cpu_name(), "cores": os.cpu_count()}, "records": records}
+    result = {"machine": machine(), "records": records}
     json.dump(result, open(out, "w"), indent=2)
     print(f"wrote {out}")
 
