@@ -1,6 +1,8 @@
 #include "eval/fid.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
 #include <tbb/parallel_invoke.h>
 
 #include <Eigen/Eigenvalues>
@@ -24,10 +26,22 @@ namespace {
 constexpr int64_t kRowsPerBlock = 512;
 constexpr int64_t kMaxChunks = 8;
 constexpr int64_t kColsPerTask = 128;
+// Runs f(0) … f(count − 1) as separate tasks (no range batching: pieces are few and of fixed size, and the
+// cores take them one at a time, which keeps unequal pieces balanced).
+template <class F>
+void ForEachPiece(int64_t count, const F& f) {
+    tbb::parallel_for(
+        tbb::blocked_range<int64_t>(0, count, 1),
+        [&](const tbb::blocked_range<int64_t>& r) {
+            for (int64_t i = r.begin(); i != r.end(); ++i) f(i);
+        },
+        tbb::simple_partitioner());
+}
+
 // The Gram update's panel depth (rows packed at a time; a kPanelRows × gram_tile_cols strip stays in L1) and
-// the lower triangle's row blocks handed to the cores (kTilesPerBlock register tiles tall, in L2).
+// the number of row pieces of about equal work the lower triangle is split into for the cores.
 constexpr int64_t kPanelRows = 384;
-constexpr int64_t kTilesPerBlock = 12;
+constexpr int64_t kGramPieces = 16;
 // Blocked tridiagonalisation (SymmetricEigenvalues): from this size, with panels of this many reflectors and
 // the symmetric products split into this many pieces.
 constexpr int64_t kBlockedTridiagonalFromDim = 256;
@@ -42,7 +56,14 @@ Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* m
     const kernels::Table& k = kernels::Best();
     const int64_t strip = k.gram_strip, tile = k.gram_tile_rows;
     const int64_t padded = (d + tile - 1) / tile * tile;
-    const int64_t block = kTilesPerBlock * tile, blocks = (d + block - 1) / block;
+    // Row pieces of the lower triangle with about equal work (boundaries at d·√(p/P), on tile rows).
+    std::vector<int64_t> edges{0};
+    for (int64_t p = 1; p <= kGramPieces; ++p) {
+        const double at = static_cast<double>(d) * std::sqrt(static_cast<double>(p) / kGramPieces);
+        const int64_t e = p == kGramPieces ? d : std::min(d, (static_cast<int64_t>(at) + tile / 2) / tile * tile);
+        if (e > edges.back()) edges.push_back(e);
+    }
+    const int64_t pieces = static_cast<int64_t>(edges.size()) - 1;
     std::unique_ptr<double, decltype(&std::free)> packed(
         static_cast<double*>(std::aligned_alloc(64, static_cast<size_t>(padded * kPanelRows) * sizeof(double))),
         &std::free);
@@ -51,7 +72,7 @@ Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* m
     for (int64_t r0 = 0; r0 < n; r0 += kPanelRows) {
         const int64_t kc = std::min(kPanelRows, n - r0);
         double* p = packed.get();
-        tbb::parallel_for(int64_t{0}, padded / strip, [&](int64_t s) {
+        ForEachPiece(padded / strip, [&](int64_t s) {
             double* out = p + s * kc * strip;
             const int64_t c0 = s * strip, width = std::max<int64_t>(0, std::min(strip, d - c0));
             for (int64_t r = 0; r < kc; ++r, out += strip) {
@@ -64,8 +85,8 @@ Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* m
                 for (int64_t l = width; l < strip; ++l) out[l] = 0.0;
             }
         });
-        tbb::parallel_for(int64_t{0}, blocks, [&](int64_t b) {
-            k.gram_panel(p, kc, d, b * block, std::min(d, (b + 1) * block), acc.data());
+        ForEachPiece(pieces, [&](int64_t b) {
+            k.gram_panel(p, kc, d, edges[static_cast<size_t>(b)], edges[static_cast<size_t>(b) + 1], acc.data());
         });
     }
     return acc;
@@ -78,7 +99,7 @@ Eigen::MatrixXd ProductTn(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, bo
     Eigen::MatrixXd out(d, d);
     const int64_t tasks = (d + kColsPerTask - 1) / kColsPerTask;
     const kernels::Table& k = kernels::Best();
-    tbb::parallel_for(int64_t{0}, tasks, [&](int64_t t) {
+    ForEachPiece(tasks, [&](int64_t t) {
         const int64_t c0 = t * kColsPerTask, nc = std::min(kColsPerTask, d - c0);
         k.product_tn(a.data(), b.data(), d, c0, nc, out.data(), lower);
     });
@@ -96,7 +117,7 @@ Moments ComputeMoments(const RowMatrixXd& x) {
     {
         const int64_t chunks = std::min<int64_t>(kMaxChunks, (n + kRowsPerBlock - 1) / kRowsPerBlock);
         std::vector<Eigen::VectorXd> partial(static_cast<size_t>(chunks));
-        tbb::parallel_for(int64_t{0}, chunks, [&](int64_t c) {
+        ForEachPiece(chunks, [&](int64_t c) {
             const int64_t r0 = n * c / chunks, r1 = n * (c + 1) / chunks;
             Eigen::VectorXd& sum = partial[static_cast<size_t>(c)];
             sum = Eigen::VectorXd::Zero(d);
@@ -164,7 +185,7 @@ Eigen::VectorXd SymmetricEigenvalues(Eigen::MatrixXd a) {
                 k.symv_columns(trailing, n, m, x.data(), 0, m, y.data());
             } else {
                 partial.topRows(m).setZero();
-                tbb::parallel_for(int64_t{0}, kSymvPieces, [&](int64_t p) {
+                ForEachPiece(kSymvPieces, [&](int64_t p) {
                     // Equal-area pieces of the trailing triangle: column c0 = m (1 − √(1 − p/P)).
                     const auto edge = [&](int64_t q) {
                         return q == kSymvPieces ? m
@@ -191,7 +212,7 @@ Eigen::VectorXd SymmetricEigenvalues(Eigen::MatrixXd a) {
         const int64_t s = k0 + b, m = n - s;
         if (m <= 0) continue;
         const int64_t tasks = (m + kColsPerTask - 1) / kColsPerTask;
-        tbb::parallel_for(int64_t{0}, tasks, [&](int64_t t) {
+        ForEachPiece(tasks, [&](int64_t t) {
             k.syr2k_columns(a.data() + s * n + s, n, m, v.data() + s, wm.data() + s, n, b, t * kColsPerTask,
                             std::min(m, (t + 1) * kColsPerTask));
         });
@@ -267,7 +288,7 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
             const int64_t c = m - 1;
             auto yi = y.col(ii).segment(i + 1, c);
             const double* right = a.data() + (i + 1) * n + i;  // A[i:, i+1:]
-            tbb::parallel_for(int64_t{0}, kSymvPieces, [&](int64_t p) {
+            ForEachPiece(kSymvPieces, [&](int64_t p) {
                 k.gemv_t_columns(right, n, m, ui.data(), Edge(c, p, kSymvPieces), Edge(c, p + 1, kSymvPieces),
                                  yi.data());
             });
@@ -288,7 +309,7 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
             // x_i = τp (A v − U (Yᵀv) − X (Vᵀv)) over rows i+1…, A v in fixed row pieces.
             auto xi = x.col(ii).segment(i + 1, c);
             const double* lower = a.data() + (i + 1) * n + (i + 1);  // A[i+1:, i+1:]
-            tbb::parallel_for(int64_t{0}, kSymvPieces, [&](int64_t p) {
+            ForEachPiece(kSymvPieces, [&](int64_t p) {
                 k.gemv_n_rows(lower, n, c, vi.data(), Edge(c, p, kSymvPieces), Edge(c, p + 1, kSymvPieces),
                               xi.data());
             });
@@ -304,7 +325,7 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
         const int64_t s = k0 + b, m = n - s;
         if (m <= 0) continue;
         const int64_t tasks = (m + kColsPerTask - 1) / kColsPerTask;
-        tbb::parallel_for(int64_t{0}, tasks, [&](int64_t task) {
+        ForEachPiece(tasks, [&](int64_t task) {
             k.rank2k_columns(a.data() + s * n + s, n, m, u.data() + s, y.data() + s, x.data() + s, v.data() + s, n,
                              b, task * kColsPerTask, std::min(m, (task + 1) * kColsPerTask));
         });
