@@ -38,15 +38,46 @@ void ForEachPiece(int64_t count, const F& f) {
         tbb::simple_partitioner());
 }
 
+// Fixed pieces [Edge(q), Edge(q + 1)) of a range of n, the same for any thread count.
+int64_t Edge(int64_t n, int64_t q, int64_t pieces) { return n * q / pieces; }
+
 // The Gram update's panel depth (rows packed at a time; a kPanelRows × gram_tile_cols strip stays in L1) and
 // the number of row pieces of about equal work the lower triangle is split into for the cores.
 constexpr int64_t kPanelRows = 384;
 constexpr int64_t kGramPieces = 16;
+constexpr int64_t kPackPieces = 8;
 // Blocked tridiagonalisation (SymmetricEigenvalues): from this size, with panels of this many reflectors and
 // the symmetric products split into this many pieces.
 constexpr int64_t kBlockedTridiagonalFromDim = 256;
 constexpr int64_t kTridiagonalPanel = 32;
 constexpr int64_t kSymvPieces = 8;
+
+// Strips [first, last) of a panel of kc rows of row-major X (d wide), centred by `mean` (may be null), in the
+// Gram kernel's layout: strip s is kc × W contiguous, columns past d zero.
+template <int W>
+void PackStrips(const double* x, int64_t kc, int64_t d, const double* mean, int64_t first, int64_t last,
+                double* packed) {
+    for (int64_t s = first; s < last; ++s) {
+        const int64_t c0 = s * W;
+        double* out = packed + s * kc * W;
+        if (c0 + W <= d) {
+            double mu[W];
+            for (int l = 0; l < W; ++l) mu[l] = mean ? mean[c0 + l] : 0.0;
+            for (int64_t r = 0; r < kc; ++r, out += W) {
+                const double* row = x + r * d + c0;
+                for (int l = 0; l < W; ++l) out[l] = row[l] - mu[l];
+            }
+        } else {
+            for (int64_t r = 0; r < kc; ++r, out += W) {
+                const double* row = x + r * d;
+                for (int l = 0; l < W; ++l) {
+                    const int64_t c = c0 + l;
+                    out[l] = c < d ? row[c] - (mean ? mean[c] : 0.0) : 0.0;
+                }
+            }
+        }
+    }
+}
 
 // The lower triangle of (X − 1 meanᵀ)ᵀ (X − 1 meanᵀ) for row-major X (n×d; mean may be null). Each panel of
 // kPanelRows centred rows is packed once into the kernel's strips, then the lower triangle's row blocks take
@@ -72,17 +103,13 @@ Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* m
     for (int64_t r0 = 0; r0 < n; r0 += kPanelRows) {
         const int64_t kc = std::min(kPanelRows, n - r0);
         double* p = packed.get();
-        ForEachPiece(padded / strip, [&](int64_t s) {
-            double* out = p + s * kc * strip;
-            const int64_t c0 = s * strip, width = std::max<int64_t>(0, std::min(strip, d - c0));
-            for (int64_t r = 0; r < kc; ++r, out += strip) {
-                const double* row = x + (r0 + r) * d + c0;
-                if (mean) {
-                    for (int64_t l = 0; l < width; ++l) out[l] = row[l] - mean[c0 + l];
-                } else {
-                    for (int64_t l = 0; l < width; ++l) out[l] = row[l];
-                }
-                for (int64_t l = width; l < strip; ++l) out[l] = 0.0;
+        ForEachPiece(kPackPieces, [&](int64_t piece) {
+            const int64_t first = Edge(padded / strip, piece, kPackPieces);
+            const int64_t last = Edge(padded / strip, piece + 1, kPackPieces);
+            switch (strip) {
+                case 8: PackStrips<8>(x + r0 * d, kc, d, mean, first, last, p); break;
+                case 4: PackStrips<4>(x + r0 * d, kc, d, mean, first, last, p); break;
+                default: PackStrips<2>(x + r0 * d, kc, d, mean, first, last, p); break;
             }
         });
         ForEachPiece(pieces, [&](int64_t b) {
@@ -121,7 +148,11 @@ Moments ComputeMoments(const RowMatrixXd& x) {
             const int64_t r0 = n * c / chunks, r1 = n * (c + 1) / chunks;
             Eigen::VectorXd& sum = partial[static_cast<size_t>(c)];
             sum = Eigen::VectorXd::Zero(d);
-            for (int64_t r = r0; r < r1; ++r) sum += x.row(r).transpose();  // rows in order, contiguous
+            double* out = sum.data();
+            for (int64_t r = r0; r < r1; ++r) {  // rows in order, contiguous
+                const double* row = x.data() + r * d;
+                for (int64_t k = 0; k < d; ++k) out[k] += row[k];
+            }
         });
         m.mean = partial[0];
         for (int64_t c = 1; c < chunks; ++c) m.mean += partial[static_cast<size_t>(c)];
@@ -237,9 +268,6 @@ double Householder(Segment x, double* beta) {
     x.tail(m - 1) /= alpha - *beta;
     return (*beta - alpha) / *beta;
 }
-
-// Fixed pieces [Edge(q), Edge(q + 1)) of a range of n, the same for any thread count.
-int64_t Edge(int64_t n, int64_t q, int64_t pieces) { return n * q / pieces; }
 
 // Singular values (ascending) of the square d×d `a`, with an absolute error of a small multiple of ε‖a‖. From
 // kBlockedTridiagonalFromDim dimensions a blocked Householder bidiagonalisation (LAPACK dgebrd / dlabrd,
