@@ -69,15 +69,23 @@ RowMatrixXd FiniteMatrix(const io::Npz& npz, const std::string& key, int64_t n, 
     tbb::parallel_for(int64_t{0}, chunks, [&](int64_t c) {
         const int64_t i0 = c * chunk, i1 = std::min(total, i0 + chunk);
         double* out = x.data();
+        // Non-finite ⇔ all exponent bits set; an OR of integer tests vectorises, std::isfinite does not.
+        uint32_t nonfinite = 0;
         if (f4) {
             const float* in = reinterpret_cast<const float*>(a.data.data());
-            for (int64_t i = i0; i < i1; ++i) out[i] = in[i];
+            const uint32_t* bits = reinterpret_cast<const uint32_t*>(a.data.data());
+            for (int64_t i = i0; i < i1; ++i) {
+                out[i] = in[i];
+                nonfinite |= (bits[i] & 0x7f800000u) == 0x7f800000u;
+            }
         } else {
             std::memcpy(out + i0, a.data.data() + 8 * i0, static_cast<size_t>(i1 - i0) * 8);
+            const uint64_t* bits = reinterpret_cast<const uint64_t*>(a.data.data());
+            for (int64_t i = i0; i < i1; ++i) {
+                nonfinite |= (bits[i] & 0x7ff0000000000000ull) == 0x7ff0000000000000ull;
+            }
         }
-        bool finite = true;
-        for (int64_t i = i0; i < i1; ++i) finite &= std::isfinite(out[i]);
-        if (!finite) {
+        if (nonfinite) {
             for (int64_t i = i0; i < i1 && bad[static_cast<size_t>(c)] < 0; ++i) {
                 if (!std::isfinite(out[i])) bad[static_cast<size_t>(c)] = i;
             }
