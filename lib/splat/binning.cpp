@@ -48,13 +48,12 @@ void RadixSort(uint32_t min_key, uint32_t max_key, std::vector<uint32_t>* keys, 
         const int32_t* v_in = values->data();
         uint32_t* k_out = keys_tmp->data();
         int32_t* v_out = values_tmp->data();
-        auto digit = [&](int64_t i) { return ((k_in[i] - min_key) >> shift) & mask; };
+        auto digit = [k_in, min_key, shift, mask](int64_t i) { return ((k_in[i] - min_key) >> shift) & mask; };
         tbb::parallel_for(0, kSortChunks, [&](int chunk) {
             int64_t* c = count.data() + static_cast<size_t>(chunk) * buckets;
             std::fill(c, c + buckets, 0);
-            for (int64_t i = ChunkBegin(n, chunk, kSortChunks); i < ChunkBegin(n, chunk + 1, kSortChunks); ++i) {
-                ++c[digit(i)];
-            }
+            const int64_t i0 = ChunkBegin(n, chunk, kSortChunks), i1 = ChunkBegin(n, chunk + 1, kSortChunks);
+            for (int64_t i = i0; i < i1; ++i) ++c[digit(i)];
         });
         int64_t run = 0;
         for (int d = 0; d < buckets; ++d) {
@@ -67,7 +66,8 @@ void RadixSort(uint32_t min_key, uint32_t max_key, std::vector<uint32_t>* keys, 
         }
         tbb::parallel_for(0, kSortChunks, [&](int chunk) {
             int64_t* c = count.data() + static_cast<size_t>(chunk) * buckets;
-            for (int64_t i = ChunkBegin(n, chunk, kSortChunks); i < ChunkBegin(n, chunk + 1, kSortChunks); ++i) {
+            const int64_t i0 = ChunkBegin(n, chunk, kSortChunks), i1 = ChunkBegin(n, chunk + 1, kSortChunks);
+            for (int64_t i = i0; i < i1; ++i) {
                 const int64_t dst = c[digit(i)]++;
                 k_out[dst] = k_in[i];
                 v_out[dst] = v_in[i];
@@ -97,13 +97,18 @@ void BinTiles(StateT<S>* st) {
     // Visible Gaussians in index order with their depth keys: count per chunk, offsets, fill (parallel).
     std::array<int64_t, kChunks + 1> start{};
     std::array<uint32_t, kChunks> lo, hi;
+    // (Raw pointers and loop bounds in locals throughout: through the lambdas' references the compiler cannot
+    // tell that the counters written in a loop do not alias its bounds, and recomputes them per iteration.)
+    const uint8_t* const status = st->status.data();
+    const Splat<S>* const splats = st->splats.data();
     tbb::parallel_for(0, kChunks, [&](int chunk) {
         int64_t visible = 0;
         uint32_t k_lo = ~0u, k_hi = 0;
-        for (int64_t i = ChunkBegin(n, chunk); i < ChunkBegin(n, chunk + 1); ++i) {
-            if (st->status[i] != kVisible) continue;
+        const int64_t i0 = ChunkBegin(n, chunk), i1 = ChunkBegin(n, chunk + 1);
+        for (int64_t i = i0; i < i1; ++i) {
+            if (status[i] != kVisible) continue;
             ++visible;
-            const uint32_t key = DepthKey(static_cast<double>(st->splats[i].depth));
+            const uint32_t key = DepthKey(static_cast<double>(splats[i].depth));
             k_lo = std::min(k_lo, key);
             k_hi = std::max(k_hi, key);
         }
@@ -121,55 +126,70 @@ void BinTiles(StateT<S>* st) {
     st->sort_keys.resize(static_cast<size_t>(start[kChunks]));
     tbb::parallel_for(0, kChunks, [&](int chunk) {
         int64_t out = start[chunk];
-        for (int64_t i = ChunkBegin(n, chunk); i < ChunkBegin(n, chunk + 1); ++i) {
-            if (st->status[i] != kVisible) continue;
-            st->order[out] = static_cast<int32_t>(i);
-            st->sort_keys[out++] = DepthKey(static_cast<double>(st->splats[i].depth));
+        int32_t* const order = st->order.data();
+        uint32_t* const keys = st->sort_keys.data();
+        const int64_t i0 = ChunkBegin(n, chunk), i1 = ChunkBegin(n, chunk + 1);
+        for (int64_t i = i0; i < i1; ++i) {
+            if (status[i] != kVisible) continue;
+            order[out] = static_cast<int32_t>(i);
+            keys[out++] = DepthKey(static_cast<double>(splats[i].depth));
         }
     });
     RadixSort(min_key, max_key, &st->sort_keys, &st->order, &st->sort_keys_tmp, &st->sort_values_tmp);
     const int64_t m = static_cast<int64_t>(st->order.size());
     st->sorted.resize(static_cast<size_t>(m));
-    const int num_tiles = st->tiles_x * st->tiles_y;
+    const int tiles_x = st->tiles_x, num_tiles = st->tiles_x * st->tiles_y;
     st->pair_offsets.resize(static_cast<size_t>(m) + 1);
     st->rank.resize(static_cast<size_t>(n));  // read only where status == kVisible: not filled
+    st->tile_rects.resize(static_cast<size_t>(m) * 4);
     st->pair_offsets[0] = 0;
-    // Gather in depth order and count each Gaussian's tiles in parallel, then a (cheap) serial prefix sum.
-    tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
-        for (int64_t r = range.begin(); r < range.end(); ++r) {
-            st->sorted[r] = st->splats[st->order[r]];
-            st->rank[st->order[r]] = static_cast<int32_t>(r);
-            const int32_t* box = st->sorted[r].box;
-            st->pair_offsets[r + 1] = int64_t(box[2] / kTileSize - box[0] / kTileSize + 1) *
-                                      (box[3] / kTileSize - box[1] / kTileSize + 1);
-        }
-    });
+    // Gather in depth order, each Gaussian's tile rectangle and tile count in parallel, then a (cheap) serial
+    // prefix sum.
+    {
+        const int32_t* const order = st->order.data();
+        Splat<S>* const sorted = st->sorted.data();
+        int32_t* const rank = st->rank.data();
+        int32_t* const rects = st->tile_rects.data();
+        int64_t* const offsets = st->pair_offsets.data();
+        tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
+            for (int64_t r = range.begin(); r < range.end(); ++r) {
+                const int32_t i = order[r];
+                sorted[r] = splats[i];
+                rank[i] = static_cast<int32_t>(r);
+                const int32_t* box = sorted[r].box;  // non-negative: a shift divides
+                int32_t* rect = rects + r * 4;
+                for (int k = 0; k < 4; ++k) rect[k] = box[k] / kTileSize;
+                offsets[r + 1] = int64_t(rect[2] - rect[0] + 1) * (rect[3] - rect[1] + 1);
+            }
+        });
+    }
     for (int64_t r = 0; r < m; ++r) st->pair_offsets[r + 1] += st->pair_offsets[r];
     const int64_t num_pairs = st->pair_offsets[m];
     const int64_t chunk_size = (m + kChunks - 1) / kChunks;
-    std::vector<int64_t> cursor(static_cast<size_t>(kChunks) * num_tiles, 0);
-    auto for_chunk_tiles = [&](int chunk, auto&& visit) {
+    st->tile_cursor.assign(static_cast<size_t>(kChunks) * num_tiles, 0);
+    const int32_t* const rects = st->tile_rects.data();
+    const int64_t* const offsets = st->pair_offsets.data();
+    auto for_chunk_tiles = [rects, offsets, chunk_size, m, tiles_x](int chunk, auto&& visit) {
         const int64_t r0 = chunk * chunk_size, r1 = std::min(m, r0 + chunk_size);
         for (int64_t r = r0; r < r1; ++r) {
-            const int32_t* box = st->sorted[r].box;
-            int64_t pair = st->pair_offsets[r];
-            for (int ty = box[1] / kTileSize; ty <= box[3] / kTileSize; ++ty) {
-                for (int tx = box[0] / kTileSize; tx <= box[2] / kTileSize; ++tx) {
-                    visit(r, pair++, ty * st->tiles_x + tx);
-                }
+            const int32_t* rect = rects + r * 4;
+            const int tx0 = rect[0], ty0 = rect[1], tx1 = rect[2], ty1 = rect[3];
+            int64_t pair = offsets[r];
+            for (int ty = ty0; ty <= ty1; ++ty) {
+                for (int tx = tx0; tx <= tx1; ++tx) visit(r, pair++, ty * tiles_x + tx);
             }
         }
     };
     tbb::parallel_for(0, kChunks, [&](int chunk) {
-        int64_t* counts = cursor.data() + static_cast<size_t>(chunk) * num_tiles;
-        for_chunk_tiles(chunk, [&](int64_t, int64_t, int tile) { ++counts[tile]; });
+        int64_t* counts = st->tile_cursor.data() + static_cast<size_t>(chunk) * num_tiles;
+        for_chunk_tiles(chunk, [counts](int64_t, int64_t, int tile) { ++counts[tile]; });
     });
     st->tile_offsets.assign(static_cast<size_t>(num_tiles) + 1, 0);
     int64_t run = 0;
     for (int t = 0; t < num_tiles; ++t) {
         st->tile_offsets[t] = run;
         for (int chunk = 0; chunk < kChunks; ++chunk) {
-            int64_t& c = cursor[static_cast<size_t>(chunk) * num_tiles + t];
+            int64_t& c = st->tile_cursor[static_cast<size_t>(chunk) * num_tiles + t];
             const int64_t here = c;
             c = run;
             run += here;
@@ -179,11 +199,13 @@ void BinTiles(StateT<S>* st) {
     st->tile_entries.resize(static_cast<size_t>(num_pairs));
     st->pair_entries.resize(static_cast<size_t>(num_pairs));
     tbb::parallel_for(0, kChunks, [&](int chunk) {
-        int64_t* cur = cursor.data() + static_cast<size_t>(chunk) * num_tiles;
-        for_chunk_tiles(chunk, [&](int64_t r, int64_t pair, int tile) {
+        int64_t* cur = st->tile_cursor.data() + static_cast<size_t>(chunk) * num_tiles;
+        int32_t* const tile_entries = st->tile_entries.data();
+        int64_t* const pair_entries = st->pair_entries.data();
+        for_chunk_tiles(chunk, [cur, tile_entries, pair_entries](int64_t r, int64_t pair, int tile) {
             const int64_t e = cur[tile]++;
-            st->tile_entries[e] = static_cast<int32_t>(r);
-            st->pair_entries[pair] = e;
+            tile_entries[e] = static_cast<int32_t>(r);
+            pair_entries[pair] = e;
         });
     });
 }

@@ -75,6 +75,9 @@ template <typename V>
 inline void SetLane(F* x, int l, V value) {
     x->v[l] = static_cast<float>(value);
 }
+inline void LoadLanes(F* x, const float* values) { std::memcpy(&x->v, values, sizeof(x->v)); }
+inline void StoreLanes(F x, float* values) { std::memcpy(values, &x.v, sizeof(x.v)); }
+inline void StoreLanes(M m, int32_t* values) { std::memcpy(values, &m.v, sizeof(m.v)); }
 
 // x − x is 0 exactly for finite x and NaN for ±Inf and NaN.
 inline M IsFinite(F x) { return M{(x.v - x.v) == 0}; }

@@ -315,18 +315,20 @@ void BackwardLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree,
 // ---- Drivers: gather lanes from the stored arrays, project or back-propagate, write per Gaussian. They need
 // kLaneCount and TightBoxLanes (double-precision half-widths for a lane vector) from the including namespace.
 
-// Lane l reads Gaussian idx[l] (callers repeat the last index to fill a partial vector).
+// Lane l reads Gaussian idx[l] (callers repeat the last index to fill a partial vector). (Measured: staging
+// through a lane-major buffer and loading whole vectors costs more instructions than these lane inserts.)
 template <typename L, typename S>
 void GatherLanes(const GaussiansT<S>& g, const int64_t* idx, int degree, LaneGaussians<L>* out) {
     const int k_stored = NumShCoeffs(g.sh_degree), k_eval = NumShCoeffs(degree);
+    const S *means = g.means, *log_scales = g.log_scales, *quats = g.quats, *opacities = g.opacities;
     for (int l = 0; l < kLaneCount; ++l) {
         const int64_t i = idx[l];
         for (int k = 0; k < 3; ++k) {
-            SetLane(&out->mean[k], l, g.means[i * 3 + k]);
-            SetLane(&out->log_scale[k], l, g.log_scales[i * 3 + k]);
+            SetLane(&out->mean[k], l, means[i * 3 + k]);
+            SetLane(&out->log_scale[k], l, log_scales[i * 3 + k]);
         }
-        for (int k = 0; k < 4; ++k) SetLane(&out->quat[k], l, g.quats[i * 4 + k]);
-        SetLane(&out->logit, l, g.opacities[i]);
+        for (int k = 0; k < 4; ++k) SetLane(&out->quat[k], l, quats[i * 4 + k]);
+        SetLane(&out->logit, l, opacities[i]);
         const S* coeffs = g.sh + i * k_stored * 3;
         for (int k = 0; k < k_eval * 3; ++k) SetLane(&out->sh[k], l, coeffs[k]);
     }
@@ -351,6 +353,12 @@ void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const Render
         L r2m, half_x, half_y, box[4];
         TightBoxLanes(w.a, w.b, w.c, r2, w.radius, &r2m, &half_x, &half_y);
         const MaskOf<L> empty = PixelBox<L>(w.u, w.v, half_x, half_y, cam.width, cam.height, box);
+        // Out through a lane-major buffer: one store per field vector, then each visible lane's record.
+        enum { kU, kV, kA, kB, kC, kO, kR, kG, kBl, kZ, kR2, kX0, kY0, kX1, kY1, kOut };
+        alignas(64) S buf[kOut][kLaneCount];
+        const L fields[kOut] = {w.u, w.v, w.a, w.b, w.c, w.o_eff, w.color[0], w.color[1], w.color[2],
+                                w.depth, r2m, box[0], box[1], box[2], box[3]};
+        for (int f = 0; f < kOut; ++f) StoreLanes(fields[f], buf[f]);
         for (int l = 0; l < n; ++l) {
             const int64_t i = i0 + l;
             const uint8_t status = LaneOf(invalid, l)                           ? kInvalid
@@ -359,16 +367,18 @@ void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const Render
             st->status[i] = status;
             if (status != kVisible) continue;
             Splat<S>& s = st->splats[i];
-            s.u = LaneOf(w.u, l);
-            s.v = LaneOf(w.v, l);
-            s.a = LaneOf(w.a, l);
-            s.b = LaneOf(w.b, l);
-            s.c = LaneOf(w.c, l);
-            s.opacity = LaneOf(w.o_eff, l);
-            for (int k = 0; k < 3; ++k) s.color[k] = LaneOf(w.color[k], l);
-            s.depth = LaneOf(w.depth, l);
-            s.r2 = LaneOf(r2m, l);
-            for (int k = 0; k < 4; ++k) s.box[k] = static_cast<int32_t>(LaneOf(box[k], l));
+            s.u = buf[kU][l];
+            s.v = buf[kV][l];
+            s.a = buf[kA][l];
+            s.b = buf[kB][l];
+            s.c = buf[kC][l];
+            s.opacity = buf[kO][l];
+            s.color[0] = buf[kR][l];
+            s.color[1] = buf[kG][l];
+            s.color[2] = buf[kBl][l];
+            s.depth = buf[kZ][l];
+            s.r2 = buf[kR2][l];
+            for (int k = 0; k < 4; ++k) s.box[k] = static_cast<int32_t>(buf[kX0 + k][l]);
         }
     }
 }

@@ -122,6 +122,8 @@ struct StateT {
     std::vector<int32_t> rank;              // N: position of a visible Gaussian in `order`
     std::vector<uint32_t> sort_keys, sort_keys_tmp;  // scratch of the depth sort (kept to avoid reallocation)
     std::vector<int32_t> sort_values_tmp;
+    std::vector<int32_t> tile_rects;        // scratch: each visible Gaussian's tile rectangle (depth order)
+    std::vector<int64_t> tile_cursor;       // scratch: per-chunk tile counters of the binning
     std::vector<int64_t> pair_offsets;      // order.size() + 1: each visible Gaussian's (tile) pairs
     std::vector<int64_t> pair_entries;      // pair → its position in tile_entries (tiles row-major)
     std::vector<int64_t> tile_offsets;      // tiles + 1
