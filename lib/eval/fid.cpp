@@ -51,6 +51,8 @@ constexpr int64_t kPackPieces = 8;
 constexpr int64_t kBlockedTridiagonalFromDim = 256;
 constexpr int64_t kTridiagonalPanel = 32;
 constexpr int64_t kSymvPieces = 8;
+// Matrix-vector products of fewer entries than this run on one core (a parallel region costs more).
+constexpr int64_t kParallelProductFrom = 64 * 1024;
 
 // Strips [first, last) of a panel of kc rows of row-major X (d wide), centred by `mean` (may be null), in the
 // Gram kernel's layout: strip s is kc × W contiguous, columns past d zero.
@@ -316,9 +318,9 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
             const int64_t c = m - 1;
             auto yi = y.col(ii).segment(i + 1, c);
             const double* right = a.data() + (i + 1) * n + i;  // A[i:, i+1:]
-            ForEachPiece(kSymvPieces, [&](int64_t p) {
-                k.gemv_t_columns(right, n, m, ui.data(), Edge(c, p, kSymvPieces), Edge(c, p + 1, kSymvPieces),
-                                 yi.data());
+            const int64_t pieces = c * m < kParallelProductFrom ? 1 : kSymvPieces;
+            ForEachPiece(pieces, [&](int64_t p) {
+                k.gemv_t_columns(right, n, m, ui.data(), Edge(c, p, pieces), Edge(c, p + 1, pieces), yi.data());
             });
             if (ii > 0) {
                 const Eigen::VectorXd uu = u.block(i, 0, m, ii).transpose() * ui;
@@ -337,9 +339,8 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
             // x_i = τp (A v − U (Yᵀv) − X (Vᵀv)) over rows i+1…, A v in fixed row pieces.
             auto xi = x.col(ii).segment(i + 1, c);
             const double* lower = a.data() + (i + 1) * n + (i + 1);  // A[i+1:, i+1:]
-            ForEachPiece(kSymvPieces, [&](int64_t p) {
-                k.gemv_n_rows(lower, n, c, vi.data(), Edge(c, p, kSymvPieces), Edge(c, p + 1, kSymvPieces),
-                              xi.data());
+            ForEachPiece(pieces, [&](int64_t p) {
+                k.gemv_n_rows(lower, n, c, vi.data(), Edge(c, p, pieces), Edge(c, p + 1, pieces), xi.data());
             });
             const Eigen::VectorXd yv = y.block(i + 1, 0, c, ii + 1).transpose() * vi;
             xi -= u.block(i + 1, 0, c, ii + 1) * yv;
