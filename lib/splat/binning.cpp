@@ -197,15 +197,15 @@ void BinTiles(StateT<S>* st) {
     }
     st->tile_offsets[num_tiles] = run;
     st->tile_entries.resize(static_cast<size_t>(num_pairs));
-    st->pair_entries.resize(static_cast<size_t>(num_pairs));
+    st->entry_pairs.resize(static_cast<size_t>(num_pairs));
     tbb::parallel_for(0, kChunks, [&](int chunk) {
         int64_t* cur = st->tile_cursor.data() + static_cast<size_t>(chunk) * num_tiles;
         int32_t* const tile_entries = st->tile_entries.data();
-        int64_t* const pair_entries = st->pair_entries.data();
-        for_chunk_tiles(chunk, [cur, tile_entries, pair_entries](int64_t r, int64_t pair, int tile) {
+        int64_t* const entry_pairs = st->entry_pairs.data();
+        for_chunk_tiles(chunk, [cur, tile_entries, entry_pairs](int64_t r, int64_t pair, int tile) {
             const int64_t e = cur[tile]++;
             tile_entries[e] = static_cast<int32_t>(r);
-            pair_entries[pair] = e;
+            entry_pairs[e] = pair;
         });
     });
 }

@@ -106,8 +106,9 @@ struct Kernels<double> {
         scalar::PreprocessLanes<double, double>(g, cam, o, degree, b, e, st);
     }
     static void Backward(const GaussiansT<double>& g, const CameraS<double>& cam, const RenderOptions& o,
-                         const StateT<double>& st, const double* pg, int64_t b, int64_t e, GradsT<double>* gr) {
-        scalar::BackwardIndices<double, double>(g, cam, o, st, pg, b, e, gr);
+                         const StateT<double>& st, const double* rg, const uint8_t* has, int64_t b, int64_t e,
+                         GradsT<double>* gr) {
+        scalar::BackwardIndices<double, double>(g, cam, o, st, rg, has, b, e, gr);
     }
 };
 
@@ -121,11 +122,12 @@ struct Kernels<float> {
         sse::PreprocessLanes<sse::F, float>(g, cam, o, degree, b, e, st);
     }
     static void Backward(const GaussiansT<float>& g, const CameraS<float>& cam, const RenderOptions& o,
-                         const StateT<float>& st, const float* pg, int64_t b, int64_t e, GradsT<float>* gr) {
+                         const StateT<float>& st, const float* rg, const uint8_t* has, int64_t b, int64_t e,
+                         GradsT<float>* gr) {
 #ifdef GH_PROJECT_HAVE_AVX2
-        if (UseAvx2()) return avx2::BackwardIndices<avx2::F, float>(g, cam, o, st, pg, b, e, gr);
+        if (UseAvx2()) return avx2::BackwardIndices<avx2::F, float>(g, cam, o, st, rg, has, b, e, gr);
 #endif
-        sse::BackwardIndices<sse::F, float>(g, cam, o, st, pg, b, e, gr);
+        sse::BackwardIndices<sse::F, float>(g, cam, o, st, rg, has, b, e, gr);
     }
 };
 
@@ -147,10 +149,34 @@ void Preprocess(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptio
 template <typename S>
 void BackwardGaussians(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
                        const StateT<S>& st, const S* pair_grads, GradsT<S>* grads) {
+    // 1. Each visible Gaussian's pairs summed in tile order: pair slots are grouped by Gaussian in depth order,
+    // so this reads and writes sequentially.
+    const int64_t m = static_cast<int64_t>(st.order.size());
+    st.rank_grads.resize(static_cast<size_t>(m) * kPairGrads);
+    st.rank_has.resize(static_cast<size_t>(m));
+    S* const rank_grads = st.rank_grads.data();
+    uint8_t* const rank_has = st.rank_has.data();
+    const int64_t* const offsets = st.pair_offsets.data();
+    tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
+        for (int64_t r = range.begin(); r < range.end(); ++r) {
+            S sums[kPairGrads] = {};
+            bool nonzero = false;
+            for (int64_t pair = offsets[r]; pair < offsets[r + 1]; ++pair) {
+                const S* src = pair_grads + pair * kPairGrads;
+                for (int k = 0; k < kPairGrads; ++k) {
+                    sums[k] += src[k];
+                    nonzero = nonzero || src[k] != S(0);
+                }
+            }
+            std::copy(sums, sums + kPairGrads, rank_grads + r * kPairGrads);
+            rank_has[r] = nonzero;
+        }
+    });
+    // 2. The chain to the parameters, in index order.
     const int64_t n = st.count;
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, (n + kGrain - 1) / kGrain),
                       [&](const tbb::blocked_range<int64_t>& range) {
-                          Kernels<S>::Backward(g, cam, options, st, pair_grads, range.begin() * kGrain,
+                          Kernels<S>::Backward(g, cam, options, st, rank_grads, rank_has, range.begin() * kGrain,
                                                std::min(n, range.end() * kGrain), grads);
                       });
 }

@@ -383,48 +383,18 @@ void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const Render
     }
 }
 
-// Sums the pair gradients of the visible Gaussians among [begin, end) (each one's pairs in tile order) and
-// chains them back to the parameters (+=). Index order keeps the parameter reads and gradient writes
-// sequential; only the pair sums jump (through st.rank). Gaussians whose parameters no longer project as
-// visible (changed since the forward pass) get nothing.
+// Chains the summed pair gradients of the visible Gaussians among [begin, end) (rank_grads: per depth rank,
+// see BackwardGaussians) back to the parameters (+=). Index order keeps the parameter reads and gradient writes
+// sequential; only the sums are reached through st.rank (one 40-byte record per Gaussian). Gaussians whose
+// parameters no longer project as visible (changed since the forward pass) get nothing.
 template <typename L, typename S>
 void BackwardIndices(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
-                     const StateT<S>& st, const S* pair_grads, int64_t begin, int64_t end, GradsT<S>* grads) {
+                     const StateT<S>& st, const S* rank_grads, const uint8_t* rank_has, int64_t begin, int64_t end,
+                     GradsT<S>* grads) {
     const int degree = st.sh_degree;
     const int k_stored = NumShCoeffs(g.sh_degree), k_eval = NumShCoeffs(degree);
     const S near_plane = static_cast<S>(options.near_plane);
-    // The pair sums chase three random pointers per Gaussian (rank → pair offsets → pair entries → pair
-    // gradients): prefetched as a pipeline, each level a few Gaussians ahead of the next.
-    auto prefetch = [&](int64_t i, int level) {
-        if (i >= end || st.status[i] != kVisible) return;
-        const int64_t r = st.rank[i];
-        if (level == 0) {
-            __builtin_prefetch(st.pair_offsets.data() + r);
-            return;
-        }
-        const int64_t p0 = st.pair_offsets[r], p1 = st.pair_offsets[r + 1];
-        if (level == 1) {
-            __builtin_prefetch(st.pair_entries.data() + p0);
-            return;
-        }
-        for (int64_t pair = p0; pair < p1 && pair < p0 + 4; ++pair) {
-            const S* src = pair_grads + st.pair_entries[pair] * kPairGrads;
-            __builtin_prefetch(src);
-            __builtin_prefetch(src + kPairGrads - 1);
-        }
-    };
-    constexpr int64_t kAhead = 4 * kLaneCount;
-    for (int64_t i = begin; i < std::min(end, begin + kAhead); ++i) {
-        prefetch(i + 2 * kAhead, 0);
-        prefetch(i + kAhead, 1);
-        prefetch(i, 2);
-    }
     for (int64_t i0 = begin; i0 < end; i0 += kLaneCount) {
-        for (int64_t i = i0 + kAhead; i < i0 + kAhead + kLaneCount; ++i) {
-            prefetch(i + 2 * kAhead, 0);
-            prefetch(i + kAhead, 1);
-            prefetch(i, 2);
-        }
         const int n = static_cast<int>(std::min<int64_t>(kLaneCount, end - i0));
         L g2d[kPairGrads];
         for (auto& x : g2d) x = L(0);
@@ -435,17 +405,9 @@ void BackwardIndices(const GaussiansT<S>& g, const CameraS<S>& cam, const Render
             idx[l] = i0 + std::min(l, n - 1);
             if (l >= n || st.status[idx[l]] != kVisible) continue;
             const int64_t r = st.rank[idx[l]];
-            S sums[kPairGrads] = {};
-            bool nonzero = false;
-            for (int64_t pair = st.pair_offsets[r]; pair < st.pair_offsets[r + 1]; ++pair) {
-                const S* src = pair_grads + st.pair_entries[pair] * kPairGrads;
-                for (int k = 0; k < kPairGrads; ++k) {
-                    sums[k] += src[k];
-                    nonzero = nonzero || src[k] != S(0);
-                }
-            }
-            has[l] = nonzero;
-            any = any || nonzero;
+            if (!rank_has[r]) continue;
+            has[l] = any = true;
+            const S* sums = rank_grads + r * kPairGrads;
             for (int k = 0; k < kPairGrads; ++k) SetLane(&g2d[k], l, sums[k]);
         }
         if (!any) continue;

@@ -124,8 +124,8 @@ struct StateT {
     std::vector<int32_t> sort_values_tmp;
     std::vector<int32_t> tile_rects;        // scratch: each visible Gaussian's tile rectangle (depth order)
     std::vector<int64_t> tile_cursor;       // scratch: per-chunk tile counters of the binning
-    std::vector<int64_t> pair_offsets;      // order.size() + 1: each visible Gaussian's (tile) pairs
-    std::vector<int64_t> pair_entries;      // pair → its position in tile_entries (tiles row-major)
+    std::vector<int64_t> pair_offsets;      // order.size() + 1: each visible Gaussian's (tile) pairs, in tile order
+    std::vector<int64_t> entry_pairs;       // tile entry → its pair (pairs are grouped by Gaussian, depth order)
     std::vector<int64_t> tile_offsets;      // tiles + 1
     std::vector<Splat<S>> sorted;           // splats in depth order (rank r = order[r]): tile loops read these
     std::vector<int32_t> tile_entries;      // ranks into `sorted`, per tile front to back
@@ -136,8 +136,10 @@ struct StateT {
     std::vector<S> weight_sum;              // Σ α T
     std::vector<S> depth;                   // D = Σ α T z
     std::vector<int32_t> last;              // contributors end (index into the tile's list + 1)
-    // Scratch of the backward pass (per-pair partial derivatives): one backward at a time per state.
-    mutable std::vector<S> pair_grads;
+    // Scratch of the backward pass: per-pair partial derivatives (pair-major), their per-Gaussian sums (depth
+    // order) and whether any term was non-zero. One backward at a time per state.
+    mutable std::vector<S> pair_grads, rank_grads;
+    mutable std::vector<uint8_t> rank_has;
 };
 
 // ---- Stages (each in its own file) ----

@@ -392,8 +392,12 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
     const V8 zero = Splat8(0.f), one = Splat8(1.f);
     const Splat<float>* sorted = st.sorted.data();
     const int32_t* entries = st.tile_entries.data();
-    std::fill(pair_grads + (begin + max_last) * kPairGrads, pair_grads + st.tile_offsets[tile + 1] * kPairGrads,
-              0.f);  // pairs behind every pixel's last contributor
+    // Slots are pair-major (StateT::entry_pairs): each Gaussian's pairs end up side by side for the reduction.
+    // Pairs behind every pixel's last contributor get zeros.
+    const int64_t* const entry_pairs = st.entry_pairs.data();
+    for (int64_t e = begin + max_last; e < st.tile_offsets[tile + 1]; ++e) {
+        std::fill_n(pair_grads + entry_pairs[e] * kPairGrads, kPairGrads, 0.f);
+    }
     for (int64_t e = begin + max_last - 1; e >= begin; --e) {
         if (e - 4 >= begin) __builtin_prefetch(sorted + entries[e - 4]);
         const Splat<float>& s = sorted[entries[e]];
@@ -455,6 +459,6 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
             acc[kGb] += -dy * m1;
             acc[kGc] += -0.5f * dy * dy * m0;
         }
-        ReduceAccumulators(acc, pair_grads + e * kPairGrads);
+        ReduceAccumulators(acc, pair_grads + entry_pairs[e] * kPairGrads);
     }
 }

@@ -162,8 +162,10 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
     const int64_t begin = st.tile_offsets[tile];
     const S min_alpha = S(kMinAlpha), max_alpha = S(kMaxAlpha);
     alignas(64) S acc[kPairGrads][kLanes];
-    std::fill(pair_grads + (begin + max_last) * kPairGrads, pair_grads + st.tile_offsets[tile + 1] * kPairGrads,
-              S(0));  // pairs behind every pixel's last contributor
+    // Pairs behind every pixel's last contributor get zeros (slots are pair-major: see StateT::entry_pairs).
+    for (int64_t e = begin + max_last; e < st.tile_offsets[tile + 1]; ++e) {
+        std::fill_n(pair_grads + st.entry_pairs[e] * kPairGrads, kPairGrads, S(0));
+    }
     for (int64_t e = begin + max_last - 1; e >= begin; --e) {
         const Splat<S>& s = st.sorted[st.tile_entries[e]];
         const int lx0 = std::max(s.box[0] - x0, 0), lx1 = std::min(s.box[2] - x0, kTileSize - 1);
@@ -210,7 +212,7 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
                 }
             }
         }
-        S* dst = pair_grads + e * kPairGrads;
+        S* dst = pair_grads + st.entry_pairs[e] * kPairGrads;
         for (int k = 0; k < kPairGrads; ++k) {
             S sum = 0;
             for (int l = 0; l < kLanes; ++l) sum += acc[k][l];
