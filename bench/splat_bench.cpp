@@ -88,7 +88,7 @@ double Evaluations(const gh::splat::RenderState& state) {
     for (int t = 0; t < st.tiles_x * st.tiles_y; ++t) {
         const int x0 = (t % st.tiles_x) * ts, y0 = (t / st.tiles_x) * ts;
         for (int64_t e = st.tile_offsets[t]; e < st.tile_offsets[t + 1]; ++e) {
-            const auto& b = st.sorted[st.tile_entries[e]].box;
+            const auto& b = st.splats[st.tile_entries[e]].box;
             const int w = std::min(b[2], x0 + ts - 1) - std::max(b[0], x0) + 1;
             const int h = std::min(b[3], y0 + ts - 1) - std::max(b[1], y0) + 1;
             total += double(w) * h;

@@ -137,28 +137,32 @@ void BinTiles(StateT<S>* st) {
     });
     RadixSort(min_key, max_key, &st->sort_keys, &st->order, &st->sort_keys_tmp, &st->sort_values_tmp);
     const int64_t m = static_cast<int64_t>(st->order.size());
-    st->sorted.resize(static_cast<size_t>(m));
     const int tiles_x = st->tiles_x, num_tiles = st->tiles_x * st->tiles_y;
     st->pair_offsets.resize(static_cast<size_t>(m) + 1);
-    st->rank.resize(static_cast<size_t>(n));  // read only where status == kVisible: not filled
-    st->tile_rects.resize(static_cast<size_t>(m) * 4);
+    st->rank.resize(static_cast<size_t>(n));        // read only where status == kVisible: not filled
+    st->tile_rects.resize(static_cast<size_t>(n) * 4);  // likewise
     st->pair_offsets[0] = 0;
-    // Gather in depth order, each Gaussian's tile rectangle and tile count in parallel, then a (cheap) serial
-    // prefix sum.
+    // Tile rectangles in index order (sequential reads of the records), then per depth rank the tile count and
+    // the rank itself (reads 16-byte rectangles rather than 64-byte records; the tile loops read the records
+    // by Gaussian index, so they are never copied into depth order).
     {
-        const int32_t* const order = st->order.data();
-        Splat<S>* const sorted = st->sorted.data();
-        int32_t* const rank = st->rank.data();
         int32_t* const rects = st->tile_rects.data();
+        tbb::parallel_for(0, kChunks, [&](int chunk) {
+            const int64_t i0 = ChunkBegin(n, chunk), i1 = ChunkBegin(n, chunk + 1);
+            for (int64_t i = i0; i < i1; ++i) {
+                if (status[i] != kVisible) continue;
+                const int32_t* box = splats[i].box;  // non-negative: a shift divides
+                for (int k = 0; k < 4; ++k) rects[i * 4 + k] = box[k] / kTileSize;
+            }
+        });
+        const int32_t* const order = st->order.data();
+        int32_t* const rank = st->rank.data();
         int64_t* const offsets = st->pair_offsets.data();
         tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
             for (int64_t r = range.begin(); r < range.end(); ++r) {
                 const int32_t i = order[r];
-                sorted[r] = splats[i];
                 rank[i] = static_cast<int32_t>(r);
-                const int32_t* box = sorted[r].box;  // non-negative: a shift divides
-                int32_t* rect = rects + r * 4;
-                for (int k = 0; k < 4; ++k) rect[k] = box[k] / kTileSize;
+                const int32_t* rect = rects + int64_t(i) * 4;
                 offsets[r + 1] = int64_t(rect[2] - rect[0] + 1) * (rect[3] - rect[1] + 1);
             }
         });
@@ -169,10 +173,11 @@ void BinTiles(StateT<S>* st) {
     st->tile_cursor.assign(static_cast<size_t>(kChunks) * num_tiles, 0);
     const int32_t* const rects = st->tile_rects.data();
     const int64_t* const offsets = st->pair_offsets.data();
-    auto for_chunk_tiles = [rects, offsets, chunk_size, m, tiles_x](int chunk, auto&& visit) {
+    const int32_t* const order = st->order.data();
+    auto for_chunk_tiles = [rects, offsets, order, chunk_size, m, tiles_x](int chunk, auto&& visit) {
         const int64_t r0 = chunk * chunk_size, r1 = std::min(m, r0 + chunk_size);
         for (int64_t r = r0; r < r1; ++r) {
-            const int32_t* rect = rects + r * 4;
+            const int32_t* rect = rects + int64_t(order[r]) * 4;
             const int tx0 = rect[0], ty0 = rect[1], tx1 = rect[2], ty1 = rect[3];
             int64_t pair = offsets[r];
             for (int ty = ty0; ty <= ty1; ++ty) {
@@ -202,9 +207,9 @@ void BinTiles(StateT<S>* st) {
         int64_t* cur = st->tile_cursor.data() + static_cast<size_t>(chunk) * num_tiles;
         int32_t* const tile_entries = st->tile_entries.data();
         int64_t* const entry_pairs = st->entry_pairs.data();
-        for_chunk_tiles(chunk, [cur, tile_entries, entry_pairs](int64_t r, int64_t pair, int tile) {
+        for_chunk_tiles(chunk, [cur, tile_entries, entry_pairs, order](int64_t r, int64_t pair, int tile) {
             const int64_t e = cur[tile]++;
-            tile_entries[e] = static_cast<int32_t>(r);
+            tile_entries[e] = order[r];
             entry_pairs[e] = pair;
         });
     });

@@ -72,9 +72,9 @@ namespace internal {
 
 template <typename S>
 void RenderT(const GaussiansT<S>& gaussians, const Camera& camera, const RenderOptions& options,
-             ImagesT<S>* out, StateT<S>* state) {
+             ImagesT<S>* out, StateT<S>* state, StateT<S>* scratch) {
     StateT<S> local;
-    StateT<S>* st = state ? state : &local;
+    StateT<S>* st = state ? state : scratch ? scratch : &local;
     const int width = std::max(camera.width, 0), height = std::max(camera.height, 0);
     const size_t pixels = static_cast<size_t>(width) * height;
     out->width = width;
@@ -160,9 +160,9 @@ void RenderBackwardT(const GaussiansT<S>& gaussians, const Camera& camera, const
 }
 
 template void RenderT<float>(const GaussiansT<float>&, const Camera&, const RenderOptions&, ImagesT<float>*,
-                             StateT<float>*);
+                             StateT<float>*, StateT<float>*);
 template void RenderT<double>(const GaussiansT<double>&, const Camera&, const RenderOptions&, ImagesT<double>*,
-                              StateT<double>*);
+                              StateT<double>*, StateT<double>*);
 template void RenderBackwardT<float>(const GaussiansT<float>&, const Camera&, const RenderOptions&,
                                      const StateT<float>&, const GradImagesT<float>&, GradsT<float>*);
 template void RenderBackwardT<double>(const GaussiansT<double>&, const Camera&, const RenderOptions&,
@@ -195,7 +195,8 @@ void Render(const GaussianView& gaussians, const Camera& camera, const RenderOpt
     images.depth.swap(out->depth);
     images.depth_expected.swap(out->depth_expected);
     internal::RenderT<float>(ToInternal(gaussians), camera, options, &images,
-                             state ? &state->impl().state : nullptr);
+                             state ? &state->impl().state : nullptr,
+                             state ? nullptr : &out->scratch.state().impl().state);
     out->width = images.width;
     out->height = images.height;
     out->rgb.swap(images.rgb);

@@ -37,18 +37,6 @@ struct RenderOptions {
                                     // backward still takes depth gradients)
 };
 
-// Per-pixel images, row-major, top row first.
-struct RenderOutput {
-    int width = 0, height = 0;
-    std::vector<float> rgb;          // H×W×3, linear, not clamped
-    std::vector<float> alpha;        // H×W, 1 − T_final
-    std::vector<float> depth;        // H×W, "D" = Σ w z
-    std::vector<float> depth_expected;  // H×W, "ED" = Σ w z / Σ w (0 where Σ w = 0)
-    // Counts for diagnostics.
-    int64_t num_visible = 0;         // Gaussians that touched at least one tile
-    int64_t num_skipped_invalid = 0; // non-finite or degenerate parameters, skipped
-};
-
 // Everything the backward pass needs from the forward pass (projected 2D quantities, tile lists, final
 // transmittance and last contributor per pixel) and the backward's scratch. Opaque; reuse one across
 // iterations to avoid reallocations; one Render or RenderBackward at a time per state.
@@ -64,6 +52,38 @@ class RenderState {
 
   private:
     std::unique_ptr<Impl> impl_;
+};
+
+// The renderer's working memory for a render without a RenderState (projected splats, depth sort, tile
+// lists), kept by the RenderOutput it rendered into so that the next frame reuses it. Copies start empty (two
+// outputs never share it).
+class RenderScratch {
+  public:
+    RenderScratch() = default;
+    RenderScratch(const RenderScratch&) {}
+    RenderScratch& operator=(const RenderScratch&) { return *this; }
+    RenderScratch(RenderScratch&&) noexcept = default;
+    RenderScratch& operator=(RenderScratch&&) noexcept = default;
+    RenderState& state() {
+        if (!state_) state_ = std::make_unique<RenderState>();
+        return *state_;
+    }
+
+  private:
+    std::unique_ptr<RenderState> state_;
+};
+
+// Per-pixel images, row-major, top row first.
+struct RenderOutput {
+    int width = 0, height = 0;
+    std::vector<float> rgb;          // H×W×3, linear, not clamped
+    std::vector<float> alpha;        // H×W, 1 − T_final
+    std::vector<float> depth;        // H×W, "D" = Σ w z
+    std::vector<float> depth_expected;  // H×W, "ED" = Σ w z / Σ w (0 where Σ w = 0)
+    // Counts for diagnostics.
+    int64_t num_visible = 0;         // Gaussians that touched at least one tile
+    int64_t num_skipped_invalid = 0; // non-finite or degenerate parameters, skipped
+    RenderScratch scratch;           // reused by the next Render into this output without a RenderState
 };
 
 // Renders one view. When `state` is given, it is filled for RenderBackward.

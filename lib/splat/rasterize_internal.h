@@ -122,13 +122,12 @@ struct StateT {
     std::vector<int32_t> rank;              // N: position of a visible Gaussian in `order`
     std::vector<uint32_t> sort_keys, sort_keys_tmp;  // scratch of the depth sort (kept to avoid reallocation)
     std::vector<int32_t> sort_values_tmp;
-    std::vector<int32_t> tile_rects;        // scratch: each visible Gaussian's tile rectangle (depth order)
+    std::vector<int32_t> tile_rects;        // scratch: N×4, each visible Gaussian's tile rectangle
     std::vector<int64_t> tile_cursor;       // scratch: per-chunk tile counters of the binning
     std::vector<int64_t> pair_offsets;      // order.size() + 1: each visible Gaussian's (tile) pairs, in tile order
     std::vector<int64_t> entry_pairs;       // tile entry → its pair (pairs are grouped by Gaussian, depth order)
     std::vector<int64_t> tile_offsets;      // tiles + 1
-    std::vector<Splat<S>> sorted;           // splats in depth order (rank r = order[r]): tile loops read these
-    std::vector<int32_t> tile_entries;      // ranks into `sorted`, per tile front to back
+    std::vector<int32_t> tile_entries;      // Gaussian indices (into `splats`), per tile front to back
     // Per pixel, tile-major (kTileSize² entries per tile, padding pixels of edge tiles included) in the order
     // of the kernel pair that writes and reads them (row-major in the scalar loops, vector blocks in the float
     // kernels): private to the forward/backward pair, so each stores its registers as they are.
@@ -182,9 +181,11 @@ template <>
 void BackwardTile<float>(int tile, const float background[3], const StateT<float>& st,
                          const GradImagesT<float>& grad_out, float* pair_grads);
 
+// With `state`, it is filled for the backward pass; without one, `scratch` (if given) is used as working memory
+// and nothing is kept for a backward pass.
 template <typename S>
 void RenderT(const GaussiansT<S>& gaussians, const Camera& camera, const RenderOptions& options,
-             ImagesT<S>* out, StateT<S>* state);
+             ImagesT<S>* out, StateT<S>* state, StateT<S>* scratch = nullptr);
 
 // grad_output images may be empty (zero); grads are resized and zero-filled if empty, then accumulated.
 template <typename S>

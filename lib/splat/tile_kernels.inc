@@ -183,11 +183,11 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
     const int64_t begin = st->tile_offsets[tile], end = st->tile_offsets[tile + 1];
     const V8 min_alpha = Splat8(float(kMinAlpha)), max_alpha = Splat8(float(kMaxAlpha));
     const V8 min_t = Splat8(float(kMinTransmittance)), zero = Splat8(0.f), one = Splat8(1.f);
-    const Splat<float>* sorted = st->sorted.data();
+    const Splat<float>* splats = st->splats.data();
     const int32_t* entries = st->tile_entries.data();
     for (int64_t e = begin; e < end && live_count > 0; ++e) {
-        if (e + 4 < end) __builtin_prefetch(sorted + entries[e + 4]);
-        const Splat<float>& s = sorted[entries[e]];
+        if (e + 4 < end) __builtin_prefetch(splats + entries[e + 4]);
+        const Splat<float>& s = splats[entries[e]];
         const PairBox box(s, x0, y0);
         const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 3);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin + 1));
@@ -390,7 +390,7 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
     const int64_t begin = st.tile_offsets[tile];
     const V8 min_alpha = Splat8(float(kMinAlpha)), max_alpha = Splat8(float(kMaxAlpha));
     const V8 zero = Splat8(0.f), one = Splat8(1.f);
-    const Splat<float>* sorted = st.sorted.data();
+    const Splat<float>* splats = st.splats.data();
     const int32_t* entries = st.tile_entries.data();
     // Slots are pair-major (StateT::entry_pairs): each Gaussian's pairs end up side by side for the reduction.
     // Pairs behind every pixel's last contributor get zeros.
@@ -399,8 +399,8 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
         std::fill_n(pair_grads + entry_pairs[e] * kPairGrads, kPairGrads, 0.f);
     }
     for (int64_t e = begin + max_last - 1; e >= begin; --e) {
-        if (e - 4 >= begin) __builtin_prefetch(sorted + entries[e - 4]);
-        const Splat<float>& s = sorted[entries[e]];
+        if (e - 4 >= begin) __builtin_prefetch(splats + entries[e - 4]);
+        const Splat<float>& s = splats[entries[e]];
         const PairBox box(s, x0, y0);
         const RowExtent extent(s, x0, /*wanted=*/box.bx1 - box.bx0 >= 3);
         const I8 index = Splat8i(static_cast<int32_t>(e - begin));

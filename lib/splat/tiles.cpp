@@ -39,7 +39,7 @@ void ForwardTile(int tile, const S background[3], bool write_state, StateT<S>* s
     const S min_alpha = S(kMinAlpha), max_alpha = S(kMaxAlpha), min_t = S(kMinTransmittance);
     alignas(64) S in_box[kTileSize];
     for (int64_t e = begin; e < end && live_count > 0; ++e) {
-        const Splat<S>& s = st->sorted[st->tile_entries[e]];
+        const Splat<S>& s = st->splats[st->tile_entries[e]];
         const int lx0 = std::max(s.box[0] - x0, 0), lx1 = std::min(s.box[2] - x0, kTileSize - 1);
         const int ly0 = std::max(s.box[1] - y0, 0), ly1 = std::min(s.box[3] - y0, kTileSize - 1);
         for (int l = 0; l < kTileSize; ++l) in_box[l] = (l >= lx0 && l <= lx1) ? S(1) : S(0);
@@ -167,7 +167,7 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
         std::fill_n(pair_grads + st.entry_pairs[e] * kPairGrads, kPairGrads, S(0));
     }
     for (int64_t e = begin + max_last - 1; e >= begin; --e) {
-        const Splat<S>& s = st.sorted[st.tile_entries[e]];
+        const Splat<S>& s = st.splats[st.tile_entries[e]];
         const int lx0 = std::max(s.box[0] - x0, 0), lx1 = std::min(s.box[2] - x0, kTileSize - 1);
         const int ly0 = std::max(s.box[1] - y0, 0), ly1 = std::min(s.box[3] - y0, kTileSize - 1);
         const int32_t index = static_cast<int32_t>(e - begin);
