@@ -370,6 +370,15 @@ TEST(RasterizeTest, ReusedOutputAndOptionalDepth) {
     EXPECT_TRUE(SameBits(reused.alpha, fresh.alpha));
     EXPECT_TRUE(SameBits(reused.depth, fresh.depth));
     EXPECT_TRUE(SameBits(reused.depth_expected, fresh.depth_expected));
+    // The output's scratch (sort, tile lists) from a larger scene does not leak into a smaller one.
+    const FloatScene small = testing::ToFloat(testing::MakeSyntheticSplats(37, 2, 13, cam));
+    const RenderOutput small_fresh = Render(small.view(), cam, opt);
+    Render(small.view(), cam, opt, nullptr, &reused);
+    EXPECT_TRUE(SameBits(reused.rgb, small_fresh.rgb));
+    EXPECT_EQ(reused.num_visible, small_fresh.num_visible);
+    RenderOutput copy = reused;  // copies start with empty scratch and render the same
+    Render(s.view(), cam, opt, nullptr, &copy);
+    EXPECT_TRUE(SameBits(copy.rgb, fresh.rgb));
     opt.depth_outputs = false;
     Render(s.view(), cam, opt, nullptr, &reused);
     EXPECT_TRUE(reused.depth.empty() && reused.depth_expected.empty());
