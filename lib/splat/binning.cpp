@@ -158,11 +158,14 @@ void BinTiles(StateT<S>* st) {
         const int32_t* const order = st->order.data();
         int32_t* const rank = st->rank.data();
         int64_t* const offsets = st->pair_offsets.data();
+        st->ranked_rects.resize(static_cast<size_t>(m) * 4);
+        int32_t* const ranked = st->ranked_rects.data();
         tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
             for (int64_t r = range.begin(); r < range.end(); ++r) {
                 const int32_t i = order[r];
                 rank[i] = static_cast<int32_t>(r);
                 const int32_t* rect = rects + int64_t(i) * 4;
+                for (int k = 0; k < 4; ++k) ranked[r * 4 + k] = rect[k];  // for the two passes below
                 offsets[r + 1] = int64_t(rect[2] - rect[0] + 1) * (rect[3] - rect[1] + 1);
             }
         });
@@ -171,13 +174,13 @@ void BinTiles(StateT<S>* st) {
     const int64_t num_pairs = st->pair_offsets[m];
     const int64_t chunk_size = (m + kChunks - 1) / kChunks;
     st->tile_cursor.assign(static_cast<size_t>(kChunks) * num_tiles, 0);
-    const int32_t* const rects = st->tile_rects.data();
+    const int32_t* const rects = st->ranked_rects.data();  // depth order: read sequentially
     const int64_t* const offsets = st->pair_offsets.data();
     const int32_t* const order = st->order.data();
-    auto for_chunk_tiles = [rects, offsets, order, chunk_size, m, tiles_x](int chunk, auto&& visit) {
+    auto for_chunk_tiles = [rects, offsets, chunk_size, m, tiles_x](int chunk, auto&& visit) {
         const int64_t r0 = chunk * chunk_size, r1 = std::min(m, r0 + chunk_size);
         for (int64_t r = r0; r < r1; ++r) {
-            const int32_t* rect = rects + int64_t(order[r]) * 4;
+            const int32_t* rect = rects + r * 4;
             const int tx0 = rect[0], ty0 = rect[1], tx1 = rect[2], ty1 = rect[3];
             int64_t pair = offsets[r];
             for (int ty = ty0; ty <= ty1; ++ty) {

@@ -123,6 +123,7 @@ struct StateT {
     std::vector<uint32_t> sort_keys, sort_keys_tmp;  // scratch of the depth sort (kept to avoid reallocation)
     std::vector<int32_t> sort_values_tmp;
     std::vector<int32_t> tile_rects;        // scratch: N×4, each visible Gaussian's tile rectangle
+    std::vector<int32_t> ranked_rects;      // scratch: the same in depth order
     std::vector<int64_t> tile_cursor;       // scratch: per-chunk tile counters of the binning
     std::vector<int64_t> pair_offsets;      // order.size() + 1: each visible Gaussian's (tile) pairs, in tile order
     std::vector<int64_t> entry_pairs;       // tile entry → its pair (pairs are grouped by Gaussian, depth order)
