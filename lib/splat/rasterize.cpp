@@ -264,6 +264,13 @@ void RenderViewsBackward(const GaussianView& gaussians, const std::vector<Camera
     }
     const int64_t n = std::max<int64_t>(gaussians.count, 0);
     if (grads->means.empty()) grads->Resize(n, gaussians.sh_degree);
+    const size_t k = static_cast<size_t>(NumShCoeffs(gaussians.sh_degree));
+    const size_t un = static_cast<size_t>(n);
+    if (grads->means.size() != un * 3 || grads->log_scales.size() != un * 3 || grads->quats.size() != un * 4 ||
+        grads->opacities.size() != un || grads->sh.size() != un * k * 3) {
+        throw Error("RenderViewsBackward: the gradient buffers are sized for another Gaussian set (" +
+                    std::to_string(grads->means.size() / 3) + " means for " + std::to_string(n) + " Gaussians)");
+    }
     batch->view_grads.resize(views);
     tbb::parallel_for(size_t{0}, views, [&](size_t v) {
         GaussianGradients& g = batch->view_grads[v];

@@ -432,6 +432,10 @@ TEST(RasterizeTest, ViewBatchMatchesSingleViews) {
     ViewBatch batch;
     RenderViews(s.view(), cams, opt, &batch);
     EXPECT_THROW(RenderViewsBackward(s.view(), cams, opt, too_few, &batch, &grads), Error);
+    GaussianGradients wrong;
+    wrong.Resize(s.view().count + 1, s.view().sh_degree);
+    std::vector<RenderGradients> none(cams.size());
+    EXPECT_THROW(RenderViewsBackward(s.view(), cams, opt, none, &batch, &wrong), Error);
 }
 
 }  // namespace
