@@ -57,6 +57,7 @@ void TightBoxLanes(L a, L b, L c, L r2, L radius, L* r2m, L* half_x, L* half_y) 
 #include "splat/project_lanes.inc"
 }  // namespace scalar
 
+// The vector lane types' TightBoxLanes: the tight box in double lanes, the float vector's two halves in turn.
 #define GH_LANE_KERNELS                                                                                    \
     inline void TightBoxLanes(F a, F b, F c, F r2, F radius, F* r2m, F* half_x, F* half_y) {              \
         D m[2], hx[2], hy[2];                                                                              \
@@ -67,6 +68,7 @@ void TightBoxLanes(L a, L b, L c, L r2, L radius, L* r2m, L* half_x, L* half_y) 
         *half_y = JoinF(hy[0], hy[1]);                                                                     \
     }
 
+// 4-wide baseline: SSE2 on x86-64 (the vector extensions map to NEON on other targets).
 namespace sse {
 #define GH_LANES 4
 #include "splat/lanes_vec.inc"
