@@ -61,11 +61,7 @@ inline void SetLane(T* x, int, V value) {
     *x = static_cast<T>(value);
 }
 
-// A lane vector from / to kLaneCount consecutive values.
-template <typename T, typename V>
-inline void LoadLanes(T* x, const V* values) {
-    *x = static_cast<T>(values[0]);
-}
+// A lane vector to kLaneCount consecutive values.
 template <typename T, typename V>
 inline void StoreLanes(T x, V* values) {
     values[0] = static_cast<V>(x);

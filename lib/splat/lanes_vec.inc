@@ -1,7 +1,8 @@
 // Vector lane types for the lane-generic preprocessing (project_lanes.inc): F = GH_LANES floats, D = the same
 // bytes of doubles (GH_LANES/2), M/MD = their masks, with the helper names of lanes.h. Included inside an ISA
-// namespace (SSE2 baseline, or under `#pragma GCC target("avx2,fma")`), so every function here is compiled
-// for that ISA. GCC/Clang vector extensions only; the x86 builtins are limited to sqrt.
+// namespace (SSE2 baseline, or under an AVX2 / AVX-512 `#pragma GCC target`), so every function here is
+// compiled for that ISA; the tile kernels include it too, for lanes::ExpClamped. GCC/Clang vector extensions
+// only; the x86 builtins are limited to sqrt.
 // NOLINT(build/header_guard): meant for multiple inclusion.
 
 namespace lanes {
@@ -10,6 +11,24 @@ typedef int32_t VI __attribute__((vector_size(GH_LANES * 4)));
 typedef double VD __attribute__((vector_size(GH_LANES * 4)));
 typedef int64_t VL __attribute__((vector_size(GH_LANES * 4)));
 typedef float VFH __attribute__((vector_size(GH_LANES * 2)));  // half a float vector
+
+// e^x for x already clamped to [−87.34, 88.38]: Cody–Waite reduction by ln 2 and the Cephes expf polynomial
+// (≈ 1 ulp). Shared by Exp below and the tile kernels' ExpNonPositive8, which clamp differently.
+inline VF ExpClamped(VF x) {
+    const float magic = 12582912.f;  // 1.5·2²³: adding and subtracting rounds to the nearest integer
+    const VF n = (x * 1.44269504088896341f + magic) - magic;
+    VF r = x - n * 0.693359375f;
+    r = r - n * -2.12194440e-4f;
+    VF p = VF{} + 1.9875691500e-4f;
+    p = p * r + 1.3981999507e-3f;
+    p = p * r + 8.3334519073e-3f;
+    p = p * r + 4.1665795894e-2f;
+    p = p * r + 1.6666665459e-1f;
+    p = p * r + 5.0000001201e-1f;
+    p = p * r * r + r + 1.f;
+    const VI bits = (__builtin_convertvector(n, VI) + 127) << 23;
+    return p * (VF)bits;  // a bit cast between same-size vector types
+}
 }  // namespace lanes
 
 constexpr int kLaneCount = GH_LANES;
@@ -53,31 +72,21 @@ inline D operator+(D a, D b) { return D(a.v + b.v); }
 inline D operator-(D a, D b) { return D(a.v - b.v); }
 inline D operator*(D a, D b) { return D(a.v * b.v); }
 inline D operator/(D a, D b) { return D(a.v / b.v); }
-inline MD operator<(D a, D b) { return MD{a.v < b.v}; }
 inline MD operator>(D a, D b) { return MD{a.v > b.v}; }
 
 inline M And(M a, M b) { return M{a.v & b.v}; }
 inline M Or(M a, M b) { return M{a.v | b.v}; }
 inline M Not(M a) { return M{~a.v}; }
 inline MD And(MD a, MD b) { return MD{a.v & b.v}; }
-inline MD Not(MD a) { return MD{~a.v}; }
 inline F Select(M m, F a, F b) { return F(m.v ? a.v : b.v); }
 inline D Select(MD m, D a, D b) { return D(m.v ? a.v : b.v); }
-inline M Select(M m, M a, M b) { return M{m.v ? a.v : b.v}; }
-inline bool AnyLane(M m) {
-    bool any = false;
-    for (int l = 0; l < kLaneCount; ++l) any = any || m.v[l] != 0;
-    return any;
-}
 inline bool LaneOf(M m, int l) { return m.v[l] != 0; }
 inline float LaneOf(F x, int l) { return x.v[l]; }
 template <typename V>
 inline void SetLane(F* x, int l, V value) {
     x->v[l] = static_cast<float>(value);
 }
-inline void LoadLanes(F* x, const float* values) { std::memcpy(&x->v, values, sizeof(x->v)); }
 inline void StoreLanes(F x, float* values) { std::memcpy(values, &x.v, sizeof(x.v)); }
-inline void StoreLanes(M m, int32_t* values) { std::memcpy(values, &m.v, sizeof(m.v)); }
 
 // x − x is 0 exactly for finite x and NaN for ±Inf and NaN.
 inline M IsFinite(F x) { return M{(x.v - x.v) == 0}; }
@@ -91,7 +100,7 @@ inline D Min(D a, D b) { return D(a.v < b.v ? a.v : b.v); }
 inline F Sqrt(F x) {
 #if defined(__x86_64__) && GH_LANES == 8
     return F(__builtin_ia32_sqrtps256(x.v));
-#elif defined(__x86_64__)
+#elif defined(__x86_64__) && GH_LANES == 4
     return F(__builtin_ia32_sqrtps(x.v));
 #else
     F r;
@@ -102,7 +111,7 @@ inline F Sqrt(F x) {
 inline D Sqrt(D x) {
 #if defined(__x86_64__) && GH_LANES == 8
     return D(__builtin_ia32_sqrtpd256(x.v));
-#elif defined(__x86_64__)
+#elif defined(__x86_64__) && GH_LANES == 4
     return D(__builtin_ia32_sqrtpd(x.v));
 #else
     D r;
@@ -128,19 +137,7 @@ inline F Ceil(F x) {
 // −87.34, as expf overflows and underflows.
 inline F Exp(F x) {
     const lanes::VF xc = Min(Max(x, F(-87.3365f)), F(88.3762626647949f)).v;
-    const float magic = 12582912.f;
-    const lanes::VF n = (xc * 1.44269504088896341f + magic) - magic;
-    lanes::VF r = xc - n * 0.693359375f;
-    r = r - n * -2.12194440e-4f;
-    lanes::VF p = lanes::VF{} + 1.9875691500e-4f;
-    p = p * r + 1.3981999507e-3f;
-    p = p * r + 8.3334519073e-3f;
-    p = p * r + 4.1665795894e-2f;
-    p = p * r + 1.6666665459e-1f;
-    p = p * r + 5.0000001201e-1f;
-    p = p * r * r + r + 1.f;
-    const lanes::VI bits = (__builtin_convertvector(n, lanes::VI) + 127) << 23;
-    lanes::VF e = p * (lanes::VF)bits;
+    lanes::VF e = lanes::ExpClamped(xc);
     e = x.v > 88.7228391f ? lanes::VF{} + std::numeric_limits<float>::infinity() : e;
     e = x.v < -87.3365f ? lanes::VF{} : e;
     return F(x.v != x.v ? x.v : e);  // NaN stays NaN

@@ -22,36 +22,8 @@ constexpr double kMinTransmittance = 1e-4;  // early stop
 constexpr double kFovClamp = 1.3;           // Jacobian evaluated at |x/z| ≤ 1.3·tan(fov/2)
 constexpr double kMinCompensation = 0.005;  // antialiased ρ lower bound
 
-// exp for x ≤ 0, vectorisable (no libm call): Cody–Waite reduction by ln 2 and a degree-7 polynomial (Cephes
-// expf coefficients); relative error ≈ 1e-7 on [−87, 0], the range compositing needs.
-inline float ExpNonPositive(float x) {
-    x = x < -87.f ? -87.f : x;
-    x = x < 0.f ? x : 0.f;
-    const float magic = 12582912.f;  // 1.5·2²³: adding and subtracting rounds to the nearest integer
-    const float n = (x * 1.44269504088896341f + magic) - magic;
-    float r = x - n * 0.693359375f;
-    r = r - n * -2.12194440e-4f;
-    float p = 1.9875691500e-4f;
-    p = p * r + 1.3981999507e-3f;
-    p = p * r + 8.3334519073e-3f;
-    p = p * r + 4.1665795894e-2f;
-    p = p * r + 1.6666665459e-1f;
-    p = p * r + 5.0000001201e-1f;
-    p = p * r * r + r + 1.f;
-    const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
-    float scale;
-    std::memcpy(&scale, &bits, sizeof(scale));
-    return p * scale;
-}
+// exp for x ≤ 0 in the scalar (double) tile loops; the float kernels' vector version is in tile_kernels.inc.
 inline double ExpNonPositive(double x) { return std::exp(x > 0.0 ? 0.0 : x); }
-
-template <typename S>
-inline bool AllFinite(const S* values, int count) {
-    for (int i = 0; i < count; ++i) {
-        if (!std::isfinite(values[i])) return false;
-    }
-    return true;
-}
 
 template <typename S>
 struct CameraS {
@@ -155,12 +127,10 @@ void Preprocess(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptio
 template <typename S>
 void BackwardGaussians(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
                        const StateT<S>& st, const S* pair_grads, GradsT<S>* grads);
-// Whether the AVX2/FMA kernels run (x86 CPUs that have them, unless GH_SPLAT_NO_AVX2 is set), whether the
-// tile kernels run 16-wide on AVX-512 (unless GH_SPLAT_NO_AVX512 is set), and the tile kernels' ISA name:
-// tiles.cpp.
+// Whether the AVX2/FMA kernels run (x86 CPUs that have them, unless GH_SPLAT_NO_AVX2 is set) and whether the
+// tile kernels run 16-wide on AVX-512 (unless GH_SPLAT_NO_AVX512 is set): tiles.cpp.
 bool UseAvx2();
 bool UseAvx512();
-const char* TileKernelIsa();
 
 // binning.cpp: visible Gaussians in depth order, then into tiles (tile-major, depth order within a tile).
 template <typename S>

@@ -42,24 +42,11 @@ inline bool AnyLane(I8 v) {
     return any != 0;
 }
 
-// ExpNonPositive on a vector.
+// exp for x ≤ 0 (the compositing range; rel. error ≈ 1e-7), clamped with single min/max instructions.
 inline V8 ExpNonPositive8(V8 x) {
-    const V8 lo = Splat8(-87.f), zero = Splat8(0.f);
-    x = Max8(lo, x);    // x < lo ? lo : x
-    x = Min8(x, zero);  // x < 0 ? x : 0
-    const float magic = 12582912.f;
-    const V8 n = (x * 1.44269504088896341f + magic) - magic;
-    V8 r = x - n * 0.693359375f;
-    r = r - n * -2.12194440e-4f;
-    V8 p = Splat8(1.9875691500e-4f);
-    p = p * r + 1.3981999507e-3f;
-    p = p * r + 8.3334519073e-3f;
-    p = p * r + 4.1665795894e-2f;
-    p = p * r + 1.6666665459e-1f;
-    p = p * r + 5.0000001201e-1f;
-    p = p * r * r + r + 1.f;
-    const I8 bits = (__builtin_convertvector(n, I8) + 127) << 23;
-    return p * (V8)bits;  // a bit cast between same-size vector types
+    x = Max8(Splat8(-87.f), x);  // x < −87 ? −87 : x
+    x = Min8(x, Splat8(0.f));    // x < 0 ? x : 0
+    return lanes::ExpClamped(x);
 }
 
 // Block geometry: kBlockW × kBlockH pixels per vector, lane l at (l % kBlockW, l / kBlockW).

@@ -223,6 +223,7 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
 
 namespace sse {
 #define GH_LANES 4
+#include "splat/lanes_vec.inc"
 #include "splat/tile_kernels.inc"
 #undef GH_LANES
 }  // namespace sse
@@ -233,6 +234,7 @@ namespace sse {
 #pragma GCC target("avx2,fma")
 namespace avx2 {
 #define GH_LANES 8
+#include "splat/lanes_vec.inc"
 #include "splat/tile_kernels.inc"
 #undef GH_LANES
 }  // namespace avx2
@@ -245,6 +247,7 @@ namespace avx2 {
 #pragma GCC target("avx512f,avx512dq,avx512vl,avx2,fma")
 namespace avx512 {
 #define GH_LANES 16
+#include "splat/lanes_vec.inc"
 #include "splat/tile_kernels.inc"
 #undef GH_LANES
 }  // namespace avx512
@@ -275,8 +278,6 @@ bool UseAvx512() {
     return false;
 #endif
 }
-
-const char* TileKernelIsa() { return UseAvx512() ? "avx512" : UseAvx2() ? "avx2" : "sse2"; }
 
 template <>
 void ForwardTile<float>(int tile, const float background[3], bool write_state, StateT<float>* st,
