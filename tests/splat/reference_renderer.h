@@ -1,12 +1,12 @@
 // Dense double-precision reference for the splat rasteriser, written from the math (3DGS Eqs. 2–6, EWA,
-// Mip-Splatting Eq. 10) rather than from the kernel: every Gaussian against every pixel, no tiles, the same
-// near plane, 3σ box, alpha and early-stop rules, the same depth order (stable, ties by index).
+// Mip-Splatting Eq. 10) and docs/splat.md rather than from the kernel: every Gaussian against every pixel, no
+// tiles, the same near plane, 3σ box (radius as documented, INRIA's λ_max floor included), alpha and
+// early-stop rules, the same depth order (stable, ties by index).
 // Real SH come from associated Legendre functions, not from the Cartesian polynomials in lib/splat/sh.cpp.
 #pragma once
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -75,7 +75,35 @@ struct ReferenceImages {
     int64_t num_invalid = 0;
 };
 
-inline ReferenceImages RenderReference(const Scene& scene, const Camera& cam, const RenderOptions& opt) {
+// What happened to each (Gaussian, pixel) pair.
+enum class Fate : uint8_t {
+    kOutside,  // not in the Gaussian's box (or the Gaussian is culled or invalid)
+    kCut,      // in the box, α < 1/255: skipped
+    kUsed,     // composited with α = raw α ≤ 0.99
+    kClamped,  // composited with α = 0.99 < raw α
+    kStopper,  // T(1 − α) < 1e-4: the pixel stopped here, this pair not composited
+    kBehind,   // in the box, after the pixel's early stop
+};
+
+// The fate of every pair and how far the scene sits from each discontinuity of the renderer, over the pairs
+// where that threshold decides something, so a finite-difference test can show that its steps cross none.
+// Log distances are relative (|ln(x / threshold)|), box distances in pixels.
+struct ReferenceTrace {
+    int64_t pixels = 0;
+    std::vector<Fate> fate;  // [gaussian · pixels + pixel]
+    // |ln(255 α)|, α after the clamp, over the pairs in a box before the stop; |ln(raw α / 0.99)| over the
+    // same pairs; |ln(T (1 − α) / 1e-4)| over the pairs that pass the cut.
+    double cut = INFINITY, clamp = INFINITY, stop = INFINITY;
+    // Pixels: | |dx| − r | and | |dy| − r | over the pairs within r + 1 with α ≥ 1/255, and 3√λ_max (r before
+    // its ceil) to the nearest integer over those pairs' Gaussians.
+    double box = INFINITY, radius = INFINITY;
+    double colour = INFINITY;  // |SH + 0.5| over the channels of the projected Gaussians
+    Fate At(int64_t gaussian, int64_t pixel) const { return fate[gaussian * pixels + pixel]; }
+    int64_t Count(Fate f) const { return std::count(fate.begin(), fate.end(), f); }
+};
+
+inline ReferenceImages RenderReference(const Scene& scene, const Camera& cam, const RenderOptions& opt,
+                                       ReferenceTrace* trace = nullptr) {
     const int w = cam.width, h = cam.height;
     const int degree = opt.sh_degree < 0 ? scene.sh_degree : std::min(opt.sh_degree, scene.sh_degree);
     const Eigen::Matrix3d rc = cam.rotation();
@@ -83,7 +111,7 @@ inline ReferenceImages RenderReference(const Scene& scene, const Camera& cam, co
     const Eigen::Vector3d center = cam.center();
     const double lim_x = 1.3 * w / (2 * cam.fx), lim_y = 1.3 * h / (2 * cam.fy);
     struct G {
-        double u, v, z, radius, opacity;
+        double u, v, z, radius, radius_raw, opacity;
         Eigen::Matrix2d conic;
         Eigen::Vector3d color;
         int64_t index;
@@ -120,31 +148,46 @@ inline ReferenceImages RenderReference(const Scene& scene, const Camera& cam, co
         const double tx = std::clamp(p.x() / p.z(), -lim_x, lim_x) * p.z();
         const double ty = std::clamp(p.y() / p.z(), -lim_y, lim_y) * p.z();
         Eigen::Matrix<double, 2, 3> jac;
-        jac << cam.fx / p.z(), 0, -cam.fx * tx / (p.z() * p.z()), 0, cam.fy / p.z(), -cam.fy * ty / (p.z() * p.z());
+        jac << cam.fx / p.z(), 0, -cam.fx * tx / (p.z() * p.z()), 0, cam.fy / p.z(),
+            -cam.fy * ty / (p.z() * p.z());
         const Eigen::Matrix2d cov = jac * rc * sigma * rc.transpose() * jac.transpose();
         const Eigen::Matrix2d dilated = cov + 0.3 * Eigen::Matrix2d::Identity();
         double rho = 1;
-        if (opt.antialiased) rho = std::sqrt(std::max(0.005 * 0.005, cov.determinant() / dilated.determinant()));
+        if (opt.antialiased)
+            rho = std::sqrt(std::max(0.005 * 0.005, cov.determinant() / dilated.determinant()));
         G g;
         g.index = i;
         g.u = cam.fx * p.x() / p.z() + cam.cx;
         g.v = cam.fy * p.y() / p.z() + cam.cy;
         g.z = p.z();
         g.conic = dilated.inverse();
-        const double lambda_max = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(dilated).eigenvalues().maxCoeff();
-        g.radius = std::ceil(3 * std::sqrt(lambda_max));
+        // λ_max of the dilated covariance with the documented floor: m + √max(0.1, m² − det), m the mean of
+        // the diagonal (the floor widens nearly isotropic Gaussians' boxes, as in INRIA's rasteriser).
+        const double mid = 0.5 * (dilated(0, 0) + dilated(1, 1));
+        const double lambda_max = mid + std::sqrt(std::max(0.1, mid * mid - dilated.determinant()));
+        g.radius_raw = 3 * std::sqrt(lambda_max);
+        g.radius = std::ceil(g.radius_raw);
         g.opacity = rho / (1 + std::exp(-scene.opacities[i]));
         const Eigen::Vector3d dir = (mean - center).normalized();
         for (int c = 0; c < 3; ++c) {
             double sum = 0;
             for (int l = 0; l <= degree; ++l) {
-                for (int m = -l; m <= l; ++m) sum += RealSh(l, m, dir) * scene.sh[(i * k_stored + l * l + l + m) * 3 + c];
+                for (int m = -l; m <= l; ++m)
+                    sum += RealSh(l, m, dir) * scene.sh[(i * k_stored + l * l + l + m) * 3 + c];
             }
             g.color[c] = std::max(sum + 0.5, 0.0);
+            if (trace) trace->colour = std::min(trace->colour, std::abs(sum + 0.5));
         }
         list.push_back(g);
     }
     std::stable_sort(list.begin(), list.end(), [](const G& a, const G& b) { return a.z < b.z; });
+    if (trace) {
+        trace->pixels = static_cast<int64_t>(w) * h;
+        trace->fate.assign(static_cast<size_t>(scene.size() * trace->pixels), Fate::kOutside);
+    }
+    auto set_fate = [&](const G& g, size_t p, Fate f) {
+        if (trace) trace->fate[static_cast<size_t>(g.index * trace->pixels) + p] = f;
+    };
     out.rgb.assign(static_cast<size_t>(w) * h * 3, 0);
     out.alpha.assign(static_cast<size_t>(w) * h, 0);
     out.depth.assign(static_cast<size_t>(w) * h, 0);
@@ -152,22 +195,49 @@ inline ReferenceImages RenderReference(const Scene& scene, const Camera& cam, co
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
             const Eigen::Vector2d pix(x + 0.5, y + 0.5);
+            const size_t p = static_cast<size_t>(y) * w + x;
             double t = 1, d = 0, wsum = 0;
             Eigen::Vector3d color = Eigen::Vector3d::Zero();
+            bool stopped = false;
             for (const G& g : list) {
                 const Eigen::Vector2d delta = pix - Eigen::Vector2d(g.u, g.v);
-                if (std::abs(delta.x()) > g.radius || std::abs(delta.y()) > g.radius) continue;
+                const double ax = std::abs(delta.x()), ay = std::abs(delta.y());
+                const bool in_box = ax <= g.radius && ay <= g.radius;
+                if (stopped) {
+                    if (in_box) set_fate(g, p, Fate::kBehind);
+                    continue;
+                }
                 const double power = -0.5 * delta.dot(g.conic * delta);
+                const double raw_alpha = g.opacity * std::exp(power);
+                const double alpha = std::min(0.99, raw_alpha);
+                if (trace && ax <= g.radius + 1 && ay <= g.radius + 1 && alpha >= 1.0 / 255.0) {
+                    trace->box = std::min({trace->box, std::abs(ax - g.radius), std::abs(ay - g.radius)});
+                    trace->radius =
+                        std::min(trace->radius, std::abs(g.radius_raw - std::round(g.radius_raw)));
+                }
+                if (!in_box) continue;
                 if (power > 0) continue;
-                const double alpha = std::min(0.99, g.opacity * std::exp(power));
-                if (alpha < 1.0 / 255.0) continue;
-                if (t * (1 - alpha) < 1e-4) break;
+                if (trace) {
+                    trace->cut = std::min(trace->cut, std::abs(std::log(255.0 * alpha)));
+                    trace->clamp = std::min(trace->clamp, std::abs(std::log(raw_alpha / 0.99)));
+                }
+                if (alpha < 1.0 / 255.0) {
+                    set_fate(g, p, Fate::kCut);
+                    continue;
+                }
+                if (trace) trace->stop = std::min(trace->stop, std::abs(std::log(t * (1 - alpha) / 1e-4)));
+                if (t * (1 - alpha) < 1e-4) {
+                    set_fate(g, p, Fate::kStopper);
+                    if (!trace) break;
+                    stopped = true;  // go on only to mark the pairs behind
+                    continue;
+                }
+                set_fate(g, p, raw_alpha > 0.99 ? Fate::kClamped : Fate::kUsed);
                 color += alpha * t * g.color;
                 d += alpha * t * g.z;
                 wsum += alpha * t;
                 t *= 1 - alpha;
             }
-            const size_t p = static_cast<size_t>(y) * w + x;
             for (int c = 0; c < 3; ++c) out.rgb[p * 3 + c] = color[c] + t * opt.background[c];
             out.alpha[p] = 1 - t;
             out.depth[p] = d;
@@ -221,7 +291,8 @@ inline Scene MakeSyntheticSplats(int n, int sh_degree, uint64_t seed, const Came
         const Eigen::Vector3d m = r.transpose() * (p - t);
         for (int c = 0; c < 3; ++c) s.means.push_back(m[c]);
         for (int c = 0; c < 3; ++c) {
-            s.log_scales.push_back(std::log(params.min_scale + (params.max_scale - params.min_scale) * uni(rng)));
+            s.log_scales.push_back(
+                std::log(params.min_scale + (params.max_scale - params.min_scale) * uni(rng)));
         }
         for (int c = 0; c < 4; ++c) s.quats.push_back(normal(rng));
         const double o = params.min_opacity + (params.max_opacity - params.min_opacity) * uni(rng);
