@@ -20,7 +20,11 @@ set(CMAKE_C_FLAGS_ASAN "${CMAKE_CXX_FLAGS_ASAN}")
 set(CMAKE_EXE_LINKER_FLAGS_ASAN "-fsanitize=address,undefined")
 set(CMAKE_SHARED_LINKER_FLAGS_ASAN "-fsanitize=address,undefined")
 
+option(GH_WERROR "Treat compiler warnings as errors (.ci/run turns it on for the Release build)" OFF)
 add_compile_options(-Wall -Wextra)
+if(GH_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 # ---- Dependencies (DESIGN.md §5). Every one is found here, even those only later stages use, so a missing
 # package fails at configure time with a clear message. `make deps` installs them all.

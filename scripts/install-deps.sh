@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git ca-certificates python3 python3-pip python3-venv
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
   libeigen3-dev libtbb-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
   libopencv-dev libceres-dev libcgal-dev libopenmesh-dev libembree-dev libopenexr-dev libglfw3-dev
   libosmesa6-dev libtorch-dev

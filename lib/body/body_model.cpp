@@ -4,15 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 
+#include "io/data_path.h"
 #include "io/error.h"
 #include "io/npz.h"
-
-#ifndef GH_DEFAULT_DATA_DIR
-#define GH_DEFAULT_DATA_DIR "data"
-#endif
 
 namespace gh::body {
 
@@ -108,22 +103,11 @@ void DeriveLabels(BodyModel& m, const JointLayout& layout) {
 }  // namespace
 
 std::string ResolveBodyModelPath(const std::string& explicit_path) {
-    namespace fs = std::filesystem;
-    if (!explicit_path.empty()) {
-        if (!fs::exists(explicit_path)) throw InputError(explicit_path, "", "body model not found");
-        return explicit_path;
-    }
-    if (const char* env = std::getenv("GH_BODY_MODEL"); env && *env) {
-        if (!fs::exists(env)) throw InputError(env, "", "body model not found (from $GH_BODY_MODEL)");
-        return env;
-    }
-    std::vector<std::string> tried;
-    if (const char* dir = std::getenv("GH_DATA_DIR"); dir && *dir) tried.push_back(std::string(dir) + "/body/anny_smpl.npz");
-    tried.push_back(std::string(GH_DEFAULT_DATA_DIR) + "/body/anny_smpl.npz");
-    for (const auto& p : tried) {
-        if (fs::exists(p)) return p;
-    }
-    throw InputError(tried.front(), "", "body model not found; pass --body MODEL.npz or set GH_BODY_MODEL");
+    return io::ResolveDataPath(explicit_path, {.what = "body model",
+                                               .env_var = "GH_BODY_MODEL",
+                                               .relative = "body/anny_smpl.npz",
+                                               .probe = "",
+                                               .hint = "pass --body MODEL.npz or set GH_BODY_MODEL"});
 }
 
 BodyModel LoadBodyModel(const std::string& path) {

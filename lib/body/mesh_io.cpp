@@ -1,64 +1,96 @@
 #include "body/mesh_io.h"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-#include <sys/stat.h>
-#include <unistd.h>
+#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
 #include <filesystem>
 
 #include "body/body_gaussians.h"
 #include "io/error.h"
+#include "io/ply.h"
 
 namespace gh::body {
-namespace {
-
-struct MeshTraits : public OpenMesh::DefaultTraits {
-    VertexAttributes(OpenMesh::Attributes::Color);
-};
-using Mesh = OpenMesh::TriMesh_ArrayKernelT<MeshTraits>;
-
-}  // namespace
 
 void WriteBodyMesh(const std::string& path, const RowMatrixX3d& vertices, const RowMatrixX3i& faces,
                    const std::vector<uint8_t>& part_labels) {
-    Mesh mesh;
-    mesh.request_vertex_colors();
-    std::vector<Mesh::VertexHandle> handles;
-    handles.reserve(vertices.rows());
-    for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
-        auto h = mesh.add_vertex(Mesh::Point(vertices(v, 0), vertices(v, 1), vertices(v, 2)));
-        Eigen::Vector3d c = PartColor(v < static_cast<Eigen::Index>(part_labels.size()) ? int{part_labels[v]} : int{kTorso});
-        mesh.set_color(h, Mesh::Color(static_cast<unsigned char>(255 * c.x()), static_cast<unsigned char>(255 * c.y()),
-                                      static_cast<unsigned char>(255 * c.z())));
-        handles.push_back(h);
+    const int64_t V = vertices.rows(), F = faces.rows();
+    if (F > 0 && (faces.minCoeff() < 0 || faces.maxCoeff() >= V)) {
+        throw Error(path + ": face indices out of range for " + std::to_string(V) + " vertices");
     }
-    int64_t rejected = 0;
-    for (Eigen::Index f = 0; f < faces.rows(); ++f) {
-        auto fh = mesh.add_face(handles[faces(f, 0)], handles[faces(f, 1)], handles[faces(f, 2)]);
-        if (!fh.is_valid()) ++rejected;
+    io::PlyFile ply;
+    ply.comments.push_back("posed body mesh; vertex colours and 'part' give the body part");
+    io::PlyElement& vertex = ply.AddElement("vertex", V);
+    std::vector<float> xyz[3];
+    std::vector<uint8_t> rgb[3], part(static_cast<size_t>(V));
+    for (int k = 0; k < 3; ++k) {
+        xyz[k].resize(V);
+        rgb[k].resize(V);
     }
-    if (rejected > 0) {
-        throw Error(path + ": " + std::to_string(rejected) + " faces are not manifold and cannot be written");
+    for (int64_t v = 0; v < V; ++v) {
+        const int label = v < static_cast<int64_t>(part_labels.size()) ? int{part_labels[v]} : int{kTorso};
+        const Eigen::Vector3d c = PartColor(label);
+        for (int k = 0; k < 3; ++k) {
+            xyz[k][v] = static_cast<float>(vertices(v, k));
+            rgb[k][v] = static_cast<uint8_t>(std::lround(255 * std::clamp(c[k], 0.0, 1.0)));
+        }
+        part[v] = static_cast<uint8_t>(label);
     }
+    const char* axes[3] = {"x", "y", "z"};
+    const char* channels[3] = {"red", "green", "blue"};
+    for (int k = 0; k < 3; ++k) vertex.SetColumn(axes[k], io::PlyType::kFloat32, xyz[k]);
+    for (int k = 0; k < 3; ++k) vertex.SetColumn(channels[k], io::PlyType::kUInt8, rgb[k]);
+    vertex.SetColumn("part", io::PlyType::kUInt8, part);
+    std::vector<std::vector<int64_t>> rows(static_cast<size_t>(F));
+    for (int64_t f = 0; f < F; ++f) rows[f] = {faces(f, 0), faces(f, 1), faces(f, 2)};
+    ply.AddElement("face", F).SetListColumn("vertex_indices", io::PlyType::kUInt8, io::PlyType::kInt32, rows);
+    io::WritePly(path, ply);
+}
 
-    // OpenMesh picks the writer from the extension, so the temporary name ends in .ply too.
-    std::filesystem::path target(path);
-    std::string dir = target.parent_path().empty() ? "." : target.parent_path().string();
-    std::string tmp = dir + "/." + target.filename().string() + ".tmpXXXXXX.ply";
-    int fd = ::mkstemps(tmp.data(), 4);
-    if (fd < 0) throw Error(path + ": cannot write: " + std::strerror(errno));
-    ::fchmod(fd, 0644);
-    ::close(fd);
-    OpenMesh::IO::Options opt = OpenMesh::IO::Options::Binary | OpenMesh::IO::Options::VertexColor;
-    bool ok = OpenMesh::IO::write_mesh(mesh, tmp, opt);
-    if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        throw Error(path + ": cannot write the mesh");
+TriangleMesh ReadTriangleMesh(const std::string& path) {
+    using Mesh = OpenMesh::PolyMesh_ArrayKernelT<>;
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path, "", "no such mesh file");
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (ext != ".obj" && ext != ".off" && ext != ".stl" && ext != ".ply") {
+        throw InputError(path, "", "unknown mesh format '" + ext + "', expected .obj, .off, .stl or .ply");
     }
+    Mesh mesh;
+    OpenMesh::IO::Options opt;
+    // OpenMesh reports failures on its own log streams; keep stderr to our one line.
+    omerr().disable();
+    omlog().disable();
+    const bool ok = OpenMesh::IO::read_mesh(mesh, path, opt);
+    omerr().enable();
+    omlog().enable();
+    if (!ok) throw InputError(path, "", "cannot read the mesh (malformed or truncated " + ext.substr(1) + ")");
+    TriangleMesh out;
+    out.vertices.resize(static_cast<Eigen::Index>(mesh.n_vertices()), 3);
+    for (const auto& v : mesh.vertices()) {
+        const auto& p = mesh.point(v);
+        for (int k = 0; k < 3; ++k) {
+            if (!std::isfinite(p[k])) {
+                throw InputError(path, "vertex " + std::to_string(v.idx()), "has a non-finite coordinate");
+            }
+            out.vertices(v.idx(), k) = p[k];
+        }
+    }
+    std::vector<std::array<int, 3>> tris;
+    for (const auto& f : mesh.faces()) {
+        std::vector<int> ids;
+        for (const auto& v : mesh.fv_range(f)) ids.push_back(v.idx());
+        for (size_t i = 1; i + 1 < ids.size(); ++i) tris.push_back({ids[0], ids[i], ids[i + 1]});
+    }
+    if (tris.empty()) throw InputError(path, "", "holds no triangle");
+    out.faces.resize(static_cast<Eigen::Index>(tris.size()), 3);
+    for (size_t f = 0; f < tris.size(); ++f) {
+        for (int k = 0; k < 3; ++k) out.faces(static_cast<Eigen::Index>(f), k) = tris[f][k];
+    }
+    return out;
 }
 
 }  // namespace gh::body

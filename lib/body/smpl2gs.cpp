@@ -5,7 +5,7 @@
 
 #include "body/mesh_io.h"
 #include "body/pose_io.h"
-#include "cli/tool.h"
+#include "cli/log.h"
 #include "io/error.h"
 #include "io/file.h"
 #include "io/npz.h"

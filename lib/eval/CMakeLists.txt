@@ -16,5 +16,5 @@ set_source_files_properties(fid_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-ma
 set_source_files_properties(fid_kernels_avx512.cpp PROPERTIES
   COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx2;-mfma;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
 target_include_directories(gh_eval PUBLIC ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(gh_eval PUBLIC gh_body gh_io gh_cli Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE TBB::tbb ZLIB::ZLIB opencv_core opencv_imgproc)
+target_link_libraries(gh_eval PUBLIC gh_body gh_io Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE gh_log TBB::tbb ZLIB::ZLIB opencv_core opencv_imgproc)

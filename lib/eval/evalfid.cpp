@@ -7,7 +7,7 @@
 #include <exception>
 #include <iostream>
 
-#include "cli/tool.h"
+#include "cli/log.h"
 #include "eval/clip.h"
 #include "eval/features.h"
 #include "eval/fid.h"

@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <iostream>
 #include <iterator>
-#include <random>
 
 #include "io/error.h"
 
@@ -64,26 +63,40 @@ void WriteFileAtomic(const std::string& path, std::string_view bytes) {
         if (!std::cout) throw Error("-: cannot write to stdout");
         return;
     }
-    std::string dir = ParentDir(path);
-    std::string tmpl = dir + "/." + std::filesystem::path(path).filename().string() + ".tmpXXXXXX";
-    std::string tmp = tmpl;
-    int fd = ::mkstemp(tmp.data());
-    if (fd < 0) throw Error(path + ": cannot write: " + std::strerror(errno));
-    try {
-        WriteAll(fd, bytes, path);
-        if (::fsync(fd) != 0 && errno != EINVAL) throw Error(path + ": fsync failed: " + std::strerror(errno));
-    } catch (...) {
-        ::close(fd);
-        ::unlink(tmp.c_str());
-        throw;
+    TempFile file(path);
+    file.Write(bytes);
+    file.Commit();
+}
+
+TempFile::TempFile(std::string path, const std::string& suffix) : path_(std::move(path)) {
+    temp_ = ParentDir(path_) + "/." + std::filesystem::path(path_).filename().string() + ".tmpXXXXXX" + suffix;
+    fd_ = ::mkstemps(temp_.data(), static_cast<int>(suffix.size()));
+    if (fd_ < 0) throw Error(path_ + ": cannot write: " + std::strerror(errno));
+}
+
+TempFile::~TempFile() {
+    if (fd_ >= 0) ::close(fd_);
+    if (!committed_) ::unlink(temp_.c_str());
+}
+
+void TempFile::Write(std::string_view bytes) {
+    if (fd_ < 0) throw Error(path_ + ": write after commit");
+    WriteAll(fd_, bytes, path_);
+}
+
+void TempFile::Commit() {
+    if (committed_) return;
+    if (fd_ < 0) throw Error(path_ + ": commit after a failed commit");
+    // EINVAL: the file system does not support fsync (some FUSE and special files); nothing to flush then.
+    if (::fsync(fd_) != 0 && errno != EINVAL) throw Error(path_ + ": fsync failed: " + std::strerror(errno));
+    ::fchmod(fd_, 0644);
+    const int closed = ::close(fd_);
+    fd_ = -1;
+    if (closed != 0) throw Error(path_ + ": cannot write: " + std::strerror(errno));
+    if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
+        throw Error(path_ + ": cannot write: " + std::strerror(errno));
     }
-    ::fchmod(fd, 0644);
-    ::close(fd);
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        int err = errno;
-        ::unlink(tmp.c_str());
-        throw Error(path + ": cannot write: " + std::strerror(err));
-    }
+    committed_ = true;
 }
 
 AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {}
@@ -103,6 +116,128 @@ void AtomicFile::Commit() {
     if (committed_) return;
     WriteFileAtomic(path_, buffer_);
     committed_ = true;
+}
+
+namespace {
+int g_fail_publish_after = -1;
+}  // namespace
+
+namespace testing {
+void FailPublishAfter(int moves) { g_fail_publish_after = moves; }
+}  // namespace testing
+
+StagedFolder::StagedFolder(const std::string& folder) : folder_(folder) {
+    namespace fs = std::filesystem;
+    target_ = fs::path(folder).lexically_normal();
+    if (target_.filename().empty() && target_.has_parent_path()) target_ = target_.parent_path();  // "out/"
+    std::error_code ec;
+    if (fs::exists(target_, ec) && !fs::is_directory(target_, ec)) throw Error(folder + ": exists and is not a folder");
+    target_exists_ = fs::is_directory(target_, ec);
+    // A new folder is staged beside it and renamed into place; an existing one holds its own stage, so
+    // every rename stays on one file system.
+    fs::path where = target_exists_ ? target_ : target_.parent_path();
+    if (where.empty()) where = ".";
+    if (!target_exists_) {
+        fs::path p = where;
+        std::vector<fs::path> missing;
+        while (!p.empty() && !fs::exists(p, ec)) {
+            missing.push_back(p);
+            p = p.parent_path();
+        }
+        for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
+            if (!fs::create_directory(*it, ec) && ec) {
+                RemoveCreatedParents();
+                throw Error(folder + ": cannot create folder '" + it->string() + "': " + ec.message());
+            }
+            created_.push_back(*it);
+        }
+        if (!fs::is_directory(where, ec)) {
+            RemoveCreatedParents();
+            throw Error(folder + ": cannot write: '" + where.string() + "' is not a folder");
+        }
+    }
+    std::string tmpl = (where / ("." + (target_exists_ ? std::string("stage") : target_.filename().string()) +
+                                 ".tmpXXXXXX"))
+                           .string();
+    if (!::mkdtemp(tmpl.data())) {
+        const int err = errno;
+        RemoveCreatedParents();
+        throw Error(folder + ": cannot write: " + std::strerror(err));
+    }
+    stage_ = tmpl;
+}
+
+StagedFolder::~StagedFolder() {
+    if (published_) return;
+    std::error_code ec;
+    std::filesystem::remove_all(stage_, ec);
+    RemoveCreatedParents();
+}
+
+void StagedFolder::RemoveCreatedParents() {
+    std::error_code ec;
+    for (auto it = created_.rbegin(); it != created_.rend(); ++it) std::filesystem::remove(*it, ec);  // if empty
+    created_.clear();
+}
+
+std::string StagedFolder::File(const std::string& name) const {
+    if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos) {
+        throw Error(folder_ + ": '" + name + "' is not a plain file name");
+    }
+    return (stage_ / name).string();
+}
+
+void StagedFolder::Publish() {
+    namespace fs = std::filesystem;
+    if (published_) return;
+    std::error_code ec;
+    if (!target_exists_) {
+        fs::rename(stage_, target_, ec);
+        if (ec) throw Error(folder_ + ": cannot create: " + ec.message());
+        fs::permissions(target_, fs::perms(0755), ec);
+        published_ = true;
+        return;
+    }
+    std::vector<fs::path> names;
+    for (const auto& entry : fs::directory_iterator(stage_, ec)) names.push_back(entry.path().filename());
+    if (ec) throw Error(folder_ + ": cannot read the stage: " + ec.message());
+    // Refuse before moving anything when an output would replace a folder.
+    for (const auto& name : names) {
+        if (fs::is_directory(fs::symlink_status(target_ / name, ec))) {
+            throw Error((target_ / name).string() + ": is a folder; cannot replace it with an output file");
+        }
+    }
+    const fs::path aside = stage_ / ".replaced";
+    fs::create_directory(aside, ec);
+    if (ec) throw Error(folder_ + ": cannot write: " + ec.message());
+
+    // The journal of renames done so far, undone in reverse on failure.
+    std::vector<std::pair<fs::path, fs::path>> done;
+    int budget = g_fail_publish_after;
+    g_fail_publish_after = -1;
+    auto move = [&](const fs::path& from, const fs::path& to) {
+        if (budget == 0) return std::make_error_code(std::errc::io_error);
+        if (budget > 0) --budget;
+        std::error_code e;
+        fs::rename(from, to, e);
+        if (!e) done.emplace_back(from, to);
+        return e;
+    };
+    for (const auto& name : names) {
+        std::error_code e;
+        const fs::path dest = target_ / name;
+        if (fs::exists(fs::symlink_status(dest, ec))) e = move(dest, aside / name);
+        if (!e) e = move(stage_ / name, dest);
+        if (e) {
+            for (auto it = done.rbegin(); it != done.rend(); ++it) {
+                std::error_code undo;
+                fs::rename(it->second, it->first, undo);
+            }
+            throw Error(dest.string() + ": cannot write: " + e.message() + " (the folder was left as it was)");
+        }
+    }
+    fs::remove_all(stage_, ec);
+    published_ = true;
 }
 
 }  // namespace gh::io

@@ -292,7 +292,13 @@ PlyFile GaussianCloudToPly(const GaussianCloud& cloud) {
 }
 
 void WriteGaussianPly(const std::string& path, const GaussianCloud& cloud) {
-    WriteFileAtomic(path, SerializePly(GaussianCloudToPly(cloud), PlyFormat::kBinaryLittleEndian));
+    PlyFile ply;
+    try {
+        ply = GaussianCloudToPly(cloud);
+    } catch (const Error& e) {
+        throw Error(path + ": " + e.what());
+    }
+    WritePly(path, ply);
 }
 
 }  // namespace gh::io

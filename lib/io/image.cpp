@@ -6,11 +6,7 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStdIO.h>
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -70,7 +66,7 @@ void WritePng8(const std::string& path, int width, int height, int channels, con
     try {
         ok = cv::imencode(".png", img, bytes);
     } catch (const cv::Exception& e) {
-        throw Error(path + ": PNG encoding failed: " + e.what());
+        throw Error(path + ": PNG encoding failed: " + e.err);
     }
     if (!ok) throw Error(path + ": PNG encoding failed");
     WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
@@ -146,7 +142,8 @@ ExrImage ReadExr(const std::string& path) {
 }
 
 struct Mp4Writer::Impl {
-    std::string path, tmp;
+    std::string path;
+    std::unique_ptr<TempFile> file;
     int width = 0, height = 0;
     cv::VideoWriter writer;
     cv::Mat frame;
@@ -161,33 +158,22 @@ Mp4Writer::Mp4Writer(std::string path, int width, int height, double fps) : impl
     CheckSize(m.path, width, height);
     if (!(fps > 0) || !std::isfinite(fps)) throw Error(m.path + ": frame rate must be positive");
     // The backend picks the container from the extension, so the temporary name ends in .mp4 too.
-    std::filesystem::path target(m.path);
-    std::string dir = target.parent_path().empty() ? "." : target.parent_path().string();
-    std::string tmp = dir + "/." + target.filename().string() + ".tmpXXXXXX.mp4";
-    int fd = ::mkstemps(tmp.data(), 4);
-    if (fd < 0) throw Error(m.path + ": cannot write: " + std::strerror(errno));
-    ::fchmod(fd, 0644);
-    ::close(fd);
-    m.tmp = tmp;
-    bool opened = false;
+    m.file = std::make_unique<TempFile>(m.path, ".mp4");
+    std::string why;
     try {
-        opened = m.writer.open(m.tmp, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
-                               cv::Size(width, height), true);
-    } catch (const cv::Exception&) {
-        opened = false;
+        if (!m.writer.open(m.file->temp_path(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+                           cv::Size(width, height), true)) {
+            why = "OpenCV's FFmpeg backend with 'mp4v' is not available";
+        }
+    } catch (const cv::Exception& e) {
+        why = e.err;
     }
-    if (!opened) {
-        std::remove(m.tmp.c_str());
-        throw Error(m.path + ": cannot open an MP4 encoder (OpenCV's FFmpeg backend with 'mp4v')");
-    }
+    if (!why.empty()) throw Error(m.path + ": cannot open an MP4 encoder: " + why);
     m.frame.create(height, width, CV_8UC3);
 }
 
 Mp4Writer::~Mp4Writer() {
-    if (!impl_->committed) {
-        impl_->writer.release();
-        std::remove(impl_->tmp.c_str());
-    }
+    if (!impl_->committed) impl_->writer.release();  // before TempFile removes the file
 }
 
 void Mp4Writer::Add(const float* rgb, Transfer transfer) {
@@ -209,20 +195,11 @@ void Mp4Writer::Commit() {
     Impl& m = *impl_;
     if (m.committed) return;
     m.writer.release();
-    std::error_code ec;
-    auto size = std::filesystem::file_size(m.tmp, ec);
-    if (ec || size == 0) {
-        std::remove(m.tmp.c_str());
-        m.committed = true;
-        throw Error(m.path + ": the MP4 encoder wrote nothing");
-    }
-    if (std::rename(m.tmp.c_str(), m.path.c_str()) != 0) {
-        int err = errno;
-        std::remove(m.tmp.c_str());
-        m.committed = true;
-        throw Error(m.path + ": cannot write: " + std::strerror(err));
-    }
     m.committed = true;
+    std::error_code ec;
+    auto size = std::filesystem::file_size(m.file->temp_path(), ec);
+    if (ec || size == 0) throw Error(m.path + ": the MP4 encoder wrote nothing");
+    m.file->Commit();
 }
 
 }  // namespace gh::io

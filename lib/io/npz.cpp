@@ -104,39 +104,6 @@ std::string JoinShape(const std::vector<int64_t>& shape, const char* sep) {
     return s + (shape.size() == 1 ? ",)" : ")");
 }
 
-// ---- UTF-8 <-> UCS-4 (encoding: io/utf8.h) ----
-
-// Strict decoder (no overlongs, surrogates or values past U+10FFFF); false on malformed input.
-bool DecodeUtf8(const std::string& s, std::vector<uint32_t>& out) {
-    out.clear();
-    for (size_t i = 0; i < s.size();) {
-        const uint8_t b = static_cast<uint8_t>(s[i]);
-        int extra;
-        uint32_t cp, min;
-        if (b < 0x80) {
-            extra = 0, cp = b, min = 0;
-        } else if ((b & 0xE0) == 0xC0) {
-            extra = 1, cp = b & 0x1F, min = 0x80;
-        } else if ((b & 0xF0) == 0xE0) {
-            extra = 2, cp = b & 0x0F, min = 0x800;
-        } else if ((b & 0xF8) == 0xF0) {
-            extra = 3, cp = b & 0x07, min = 0x10000;
-        } else {
-            return false;
-        }
-        if (s.size() - i <= static_cast<size_t>(extra)) return false;
-        for (int k = 1; k <= extra; ++k) {
-            const uint8_t c = static_cast<uint8_t>(s[i + k]);
-            if ((c & 0xC0) != 0x80) return false;
-            cp = (cp << 6) | (c & 0x3F);
-        }
-        if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
-        out.push_back(cp);
-        i += extra + 1;
-    }
-    return true;
-}
-
 // ---- .npy header ----
 
 struct NpyHeader {
@@ -780,10 +747,10 @@ Array Array::FromStrings(std::vector<int64_t> shape, const std::vector<std::stri
         throw Error("Array::FromStrings: shape " + ShapeString(shape) + " does not hold " +
                     std::to_string(utf8.size()) + " strings");
     }
-    std::vector<std::vector<uint32_t>> decoded(utf8.size());
+    std::vector<std::u32string> decoded(utf8.size());
     int64_t str_len = 1;  // numpy's minimum: np.array(['']) is <U1
     for (size_t i = 0; i < utf8.size(); ++i) {
-        if (!DecodeUtf8(utf8[i], decoded[i])) throw Error("invalid UTF-8 in string " + std::to_string(i));
+        if (DecodeUtf8(utf8[i], decoded[i]) != 0) throw Error("invalid UTF-8 in string " + std::to_string(i));
         str_len = std::max<int64_t>(str_len, static_cast<int64_t>(decoded[i].size()));
     }
     Array a;

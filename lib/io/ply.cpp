@@ -1105,7 +1105,13 @@ std::string SerializePly(const PlyFile& ply, PlyFormat format) {
 }
 
 void WritePly(const std::string& path, const PlyFile& ply, PlyFormat format) {
-    WriteFileAtomic(path, SerializePly(ply, format));
+    std::string bytes;
+    try {
+        bytes = SerializePly(ply, format);
+    } catch (const Error& e) {
+        throw Error(path + ": " + e.what());  // "out.ply: PLY writer: element 'vertex' …"
+    }
+    WriteFileAtomic(path, bytes);
 }
 
 #define GH_PLY_INSTANTIATE(T)                                                                    \

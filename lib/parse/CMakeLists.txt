@@ -7,5 +7,4 @@ add_library(gh_parse STATIC
   partparse.cpp
 )
 target_include_directories(gh_parse PUBLIC ${PROJECT_SOURCE_DIR}/lib)
-target_compile_definitions(gh_parse PRIVATE GH_DEFAULT_DATA_DIR="${GH_DATA_DIR}")
-target_link_libraries(gh_parse PUBLIC gh_io gh_cli PRIVATE gh_text nlohmann_json::nlohmann_json)
+target_link_libraries(gh_parse PUBLIC gh_io PRIVATE gh_log gh_text nlohmann_json::nlohmann_json)

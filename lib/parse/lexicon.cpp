@@ -1,17 +1,12 @@
 #include "parse/lexicon.h"
 
-#include <cstdlib>
-#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "io/data_path.h"
 #include "io/error.h"
 #include "io/file.h"
 #include "parse/parts.h"
-
-#ifndef GH_DEFAULT_DATA_DIR
-#define GH_DEFAULT_DATA_DIR "data"
-#endif
 
 namespace gh::parse {
 namespace {
@@ -186,25 +181,12 @@ Lexicon ParseLexicon(const std::string& text, const std::string& source) {
 
 Lexicon LoadLexicon(const std::string& path) { return ParseLexicon(io::ReadFileBytes(path), path); }
 
-std::string ResolveDataFile(const std::string& explicit_path, const char* env_var,
-                            const std::string& relative) {
-    namespace fs = std::filesystem;
-    if (!explicit_path.empty()) {
-        if (!fs::exists(explicit_path)) throw InputError(explicit_path, "", "not found");
-        return explicit_path;
-    }
-    if (const char* env = std::getenv(env_var); env && *env) {
-        if (!fs::exists(env)) throw InputError(env, "", std::string("not found (from $") + env_var + ")");
-        return env;
-    }
-    std::vector<std::string> tried;
-    if (const char* dir = std::getenv("GH_DATA_DIR"); dir && *dir)
-        tried.push_back(std::string(dir) + "/" + relative);
-    tried.push_back(std::string(GH_DEFAULT_DATA_DIR) + "/" + relative);
-    for (const auto& p : tried) {
-        if (fs::exists(p)) return p;
-    }
-    throw InputError(tried.front(), "", std::string("not found; set $") + env_var + " or $GH_DATA_DIR");
+std::string ResolveLexiconPath(const std::string& explicit_path) {
+    return io::ResolveDataPath(explicit_path, {.what = "lexicon",
+                                               .env_var = "GH_PARTPARSE_LEXICON",
+                                               .relative = "parse/lexicon.json",
+                                               .probe = "",
+                                               .hint = "set $GH_PARTPARSE_LEXICON or $GH_DATA_DIR"});
 }
 
 }  // namespace gh::parse

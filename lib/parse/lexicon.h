@@ -55,9 +55,8 @@ std::string ThirdPerson(const std::string& head);
 // Parses lexicon JSON text. Throws InputError(source, json path, reason) on a bad file.
 Lexicon ParseLexicon(const std::string& json_text, const std::string& source);
 Lexicon LoadLexicon(const std::string& path);
-// The explicit path, else $GH_PARTPARSE_LEXICON, else $GH_DATA_DIR/parse/lexicon.json, else the compiled-in
-// data folder. Throws InputError when none exists.
-std::string ResolveDataFile(const std::string& explicit_path, const char* env_var,
-                            const std::string& relative);
+// The explicit path, else $GH_PARTPARSE_LEXICON, else parse/lexicon.json in the data folder
+// (io::ResolveDataPath). Throws InputError when none exists.
+std::string ResolveLexiconPath(const std::string& explicit_path);
 
 }  // namespace gh::parse

@@ -3,7 +3,8 @@
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 
-#include "cli/tool.h"
+#include "cli/log.h"
+#include "io/data_path.h"
 #include "io/file.h"
 #include "parse/http_client.h"
 #include "parse/lexicon.h"
@@ -110,7 +111,11 @@ LlmParser::LlmParser(LlmOptions options) : options_(std::move(options)) {
     endpoint_ = ChatCompletionsUrl(options_.url);
     ParseUrl(endpoint_);  // rejects https:// and bad URLs before reading anything else
     const std::string path =
-        ResolveDataFile(options_.prompt_path, "GH_PARTPARSE_LLM_PROMPT", "parse/llm_prompt.txt");
+        io::ResolveDataPath(options_.prompt_path, {.what = "LLM prompt",
+                                                   .env_var = "GH_PARTPARSE_LLM_PROMPT",
+                                                   .relative = "parse/llm_prompt.txt",
+                                                   .probe = "",
+                                                   .hint = "set $GH_PARTPARSE_LLM_PROMPT or $GH_DATA_DIR"});
     system_prompt_ = io::ReadFileBytes(path);
     // An optional worked example after the system text becomes a user/assistant turn: small models copy the
     // shape of a previous answer far more reliably than they follow a schema in prose.

@@ -17,7 +17,7 @@ struct LlmOptions {
     double timeout_s = 30;    // one request, connect to last byte
     int retries = 2;          // extra attempts after an invalid answer or a 5xx / 429 status
     int max_tokens = 512;
-    std::string prompt_path;  // system prompt template; empty = ResolveDataFile(…, "parse/llm_prompt.txt")
+    std::string prompt_path;  // system prompt template; empty = parse/llm_prompt.txt in the data folder
 };
 
 // The URL the request goes to: `url` as given when it already ends with /chat/completions, otherwise

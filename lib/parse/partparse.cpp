@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "cli/tool.h"
+#include "cli/log.h"
 #include "io/error.h"
 #include "io/file.h"
 #include "io/npz.h"
@@ -113,7 +113,7 @@ std::vector<std::string> ReadPrompts(const PartparseOptions& o) {
 }
 
 std::vector<ParsedPrompt> ParsePrompts(const PartparseOptions& o, const std::vector<std::string>& prompts) {
-    const std::string lexicon = ResolveDataFile(o.lexicon_path, "GH_PARTPARSE_LEXICON", "parse/lexicon.json");
+    const std::string lexicon = ResolveLexiconPath(o.lexicon_path);
     const RuleParser rules(LoadLexicon(lexicon));
     std::unique_ptr<LlmParser> llm;
     if (o.use_llm) {

@@ -16,7 +16,7 @@ struct PartparseOptions {
     std::string output = "parts.npz";  // .json → JSON; "-" → NPZ (or JSON with `json`) on stdout
     bool json = false;                 // force JSON whatever the extension
     bool batch = false;                // (N,) layout even for one prompt
-    std::string lexicon_path;          // empty = ResolveDataFile(…, "parse/lexicon.json")
+    std::string lexicon_path;          // empty = ResolveLexiconPath's search
     bool use_llm = false;              // set when --llm is given
     LlmOptions llm;
     bool llm_fallback = false;  // on LLM failure warn and use the rules instead of failing

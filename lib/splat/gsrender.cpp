@@ -1,26 +1,18 @@
 #include "splat/gsrender.h"
 
-#include <stdlib.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <cctype>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
 #include <memory>
 #include <set>
 
-#include "cli/tool.h"
+#include "cli/log.h"
 #include "io/error.h"
 #include "io/file.h"
 #include "io/gaussian_ply.h"
 #include "splat/rasterize.h"
 
 namespace gh::splat {
-namespace fs = std::filesystem;
 namespace {
 
 std::string Index4(size_t i) {
@@ -45,94 +37,6 @@ bool EndsWithMp4(const std::string& path) {
     for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     return ext == ".mp4";
 }
-
-// The outputs are written into a private folder and published together at the end: renamed into place when
-// the output folder is new, moved file by file into it when it exists. Destroying an unpublished stage
-// removes it, and any parent folders it created.
-class Stage {
-  public:
-    explicit Stage(const std::string& output_dir) : target_(fs::path(output_dir).lexically_normal()) {
-        if (target_.filename().empty() && target_.has_parent_path())
-            target_ = target_.parent_path();  // "out/"
-        std::error_code ec;
-        if (fs::exists(target_, ec) && !fs::is_directory(target_, ec)) {
-            throw Error(output_dir + ": exists and is not a folder");
-        }
-        target_exists_ = fs::is_directory(target_, ec);
-        fs::path where = target_exists_ ? target_ : target_.parent_path();
-        if (where.empty()) where = ".";
-        if (!target_exists_) CreateParents(where, output_dir);
-        std::string tmpl = (where / (target_exists_ ? ".gsrender.tmpXXXXXX"
-                                                    : "." + target_.filename().string() + ".tmpXXXXXX"))
-                               .string();
-        if (!::mkdtemp(tmpl.data())) {
-            int err = errno;
-            RemoveCreatedParents();
-            throw Error(output_dir + ": cannot write: " + std::strerror(err));
-        }
-        dir_ = tmpl;
-    }
-
-    ~Stage() {
-        if (published_) return;
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
-        RemoveCreatedParents();
-    }
-
-    std::string File(const std::string& name) const { return (dir_ / name).string(); }
-
-    void Publish() {
-        std::error_code ec;
-        if (!target_exists_) {
-            fs::rename(dir_, target_, ec);
-            if (ec) throw Error(target_.string() + ": cannot create: " + ec.message());
-            fs::permissions(target_, fs::perms(0755), ec);
-        } else {
-            for (const auto& entry : fs::directory_iterator(dir_)) {
-                fs::rename(entry.path(), target_ / entry.path().filename(), ec);
-                if (ec)
-                    throw Error((target_ / entry.path().filename()).string() +
-                                ": cannot write: " + ec.message());
-            }
-            fs::remove(dir_, ec);
-        }
-        published_ = true;
-    }
-
-  private:
-    void CreateParents(const fs::path& parent, const std::string& output_dir) {
-        std::error_code ec;
-        fs::path p = parent;
-        std::vector<fs::path> missing;
-        while (!p.empty() && !fs::exists(p, ec)) {
-            missing.push_back(p);
-            p = p.parent_path();
-        }
-        for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
-            if (!fs::create_directory(*it, ec) && ec) {
-                RemoveCreatedParents();
-                throw Error(output_dir + ": cannot create folder '" + it->string() + "': " + ec.message());
-            }
-            created_.push_back(*it);
-        }
-        if (!fs::is_directory(parent, ec)) {
-            RemoveCreatedParents();
-            throw Error(output_dir + ": cannot write: '" + parent.string() + "' is not a folder");
-        }
-    }
-
-    void RemoveCreatedParents() {
-        std::error_code ec;
-        for (auto it = created_.rbegin(); it != created_.rend(); ++it) fs::remove(*it, ec);  // only if empty
-        created_.clear();
-    }
-
-    fs::path target_, dir_;
-    bool target_exists_ = false;
-    bool published_ = false;
-    std::vector<fs::path> created_;
-};
 
 Eigen::Vector3d BoundingBoxCentre(const io::GaussianCloud& cloud) {
     if (cloud.size() == 0) return Eigen::Vector3d::Zero();
@@ -233,7 +137,7 @@ GsrenderResult RunGsrender(const GsrenderOptions& o) {
     }
 
     // Outputs: fail on an unwritable folder or a missing encoder before rendering.
-    Stage stage(o.output_dir);
+    io::StagedFolder stage(o.output_dir);  // every view, depth map and cameras.json, or none
     std::unique_ptr<io::Mp4Writer> video;
     if (!o.video.empty()) {
         io::AtomicFile(o.video).CheckWritable();

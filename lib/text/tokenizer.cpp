@@ -4,6 +4,7 @@
 
 #include "io/error.h"
 #include "io/file.h"
+#include "io/utf8.h"
 #include "text/unicode.h"
 
 namespace gh::text {
@@ -52,12 +53,12 @@ int32_t WordPieceTokenizer::TokenId(const std::string& token) const {
 
 std::vector<std::string> WordPieceTokenizer::BasicTokenize(std::string_view utf8) const {
     // Steps 1–4 on code points (the order of HuggingFace's BertNormalizer: clean, CJK, accents, lower case).
-    const std::u32string decoded = DecodeUtf8(utf8);
+    const std::u32string decoded = io::DecodeUtf8(utf8);
     std::u32string normalized;
     normalized.reserve(decoded.size());
     std::u32string stripped;
     for (char32_t cp : decoded) {
-        if (cp == 0 || cp == kReplacementChar || IsBertControl(cp)) continue;
+        if (cp == 0 || cp == io::kReplacementChar || IsBertControl(cp)) continue;
         if (IsBertWhitespace(cp)) {
             normalized.push_back(' ');
             continue;
@@ -80,10 +81,10 @@ std::vector<std::string> WordPieceTokenizer::BasicTokenize(std::string_view utf8
             flush();
         } else if (IsBertPunctuation(cp)) {
             flush();
-            AppendUtf8(cp, word);
+            io::AppendUtf8(word, cp);
             flush();
         } else {
-            AppendUtf8(cp, word);
+            io::AppendUtf8(word, cp);
         }
     }
     flush();

@@ -1,4 +1,4 @@
-// The small part of Unicode the BERT tokenizer needs: robust UTF-8 decoding/encoding and the character
+// The small part of Unicode the BERT tokenizer needs beyond the UTF-8 codec (io/utf8.h): the character
 // classes and mappings of HuggingFace's BertNormalizer / BertPreTokenizer (tokenizers' "fast" BERT
 // tokenizer).
 //
@@ -13,16 +13,6 @@
 #include <vector>
 
 namespace gh::text {
-
-constexpr char32_t kReplacementChar = 0xFFFD;
-
-// Decodes UTF-8. Invalid sequences (stray continuation bytes, truncated or overlong sequences, surrogates,
-// code points above U+10FFFF) become U+FFFD, one per maximal invalid subpart as Python's errors="replace"
-// does.
-std::u32string DecodeUtf8(std::string_view utf8);
-// Encodes code points as UTF-8 (a surrogate or out-of-range value is written as U+FFFD).
-void AppendUtf8(char32_t cp, std::string& out);
-std::string EncodeUtf8(std::u32string_view text);
 
 bool IsBertWhitespace(char32_t cp);   // \t \n \r and Unicode White_Space (after control removal: Zs, Zl, Zp)
 bool IsBertControl(char32_t cp);      // categories Cc, Cf, Co except \t \n \r

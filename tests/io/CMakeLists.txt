@@ -2,6 +2,7 @@ gh_add_gtest(io_file_test SOURCES file_test.cpp LIBS gh_io)
 gh_add_gtest(io_npz_test SOURCES npz_test.cpp LIBS gh_io)
 gh_add_gtest(io_ply_test SOURCES ply_test.cpp LIBS gh_io)
 gh_add_gtest(io_gaussian_ply_test SOURCES gaussian_ply_test.cpp LIBS gh_io)
+gh_add_gtest(io_utf8_test SOURCES utf8_test.cpp LIBS gh_io)
 target_link_libraries(io_npz_test PRIVATE nlohmann_json::nlohmann_json)
 # numpy reads what our NPZ writer writes (an independent reader; needs the .venv of make deps).
 add_executable(npz_roundtrip_tool npz_roundtrip_tool.cpp)
