@@ -2,17 +2,19 @@
 and bad input → exit code, one stderr line naming the file and key, no output file.
 
 usage: evalfid_cli_test.py EVALFID_BINARY [TestCase.test_name ...]
+       evalfid_cli_test.py --list   (the cases, one a line: CMake registers each as cli_evalfid_<case>)
 """
 import json
 import os
 import struct
 import subprocess
-import sys
 import tempfile
 import unittest
 import zlib
 
 import numpy as np
+
+import cli_main
 
 BIN = None
 
@@ -266,5 +268,4 @@ class Bad(Case):
 
 
 if __name__ == "__main__":
-    BIN = sys.argv[1]
-    unittest.main(argv=[sys.argv[0]] + sys.argv[2:], verbosity=2)
+    cli_main.main(["BIN"], verbosity=2)

@@ -3,19 +3,21 @@ ZIP-compressed EXR in plain numpy/zlib), the orbit conventions seen in the image
 and bad input → exit code, one stderr line, no output.
 
 usage: gsrender_cli_test.py GSRENDER_BINARY SMPL2GS_BINARY [TestCase.test_name ...]
+       gsrender_cli_test.py --list   (the cases, one a line: CMake registers each as cli_gsrender_<case>)
 """
 import json
 import os
 import shutil
 import struct
 import subprocess
-import sys
 import tempfile
 import unittest
 import zlib
 
 import numpy as np
 from plyfile import PlyData
+
+import cli_main
 
 BIN = None
 SMPL2GS = None
@@ -385,5 +387,4 @@ class Bad(Base):
 
 
 if __name__ == "__main__":
-    BIN, SMPL2GS = sys.argv[1], sys.argv[2]
-    unittest.main(argv=[sys.argv[0]] + sys.argv[3:], verbosity=1)
+    cli_main.main(["BIN", "SMPL2GS"])

@@ -2,19 +2,21 @@
 backend against a scripted local HTTP server (garbage, errors, timeouts, fallback) → exit code, one stderr line.
 
 usage: partparse_cli_test.py PARTPARSE_BINARY [TestCase.test_name ...]
+       partparse_cli_test.py --list   (the cases, one a line: CMake registers each as cli_partparse_<case>)
 """
 import http.server
 import json
 import os
 import socket
 import subprocess
-import sys
 import tempfile
 import threading
 import time
 import unittest
 
 import numpy as np
+
+import cli_main
 
 BIN = None
 PARTS = ["head", "left_arm", "right_arm", "torso", "left_leg", "right_leg"]
@@ -349,5 +351,4 @@ class Bad(Base):
 
 
 if __name__ == "__main__":
-    BIN = sys.argv[1]
-    unittest.main(argv=[sys.argv[0]] + sys.argv[2:], verbosity=1)
+    cli_main.main(["BIN"])

@@ -2,16 +2,18 @@
 line naming the file and field, and no output file.
 
 usage: smpl2gs_cli_test.py SMPL2GS_BINARY [TestCase.test_name ...]
+       smpl2gs_cli_test.py --list   (the cases, one a line: CMake registers each as cli_smpl2gs_<case>)
 """
 import io
 import os
 import subprocess
-import sys
 import tempfile
 import unittest
 
 import numpy as np
 from plyfile import PlyData
+
+import cli_main
 
 BIN = None
 INRIA = ["x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"]
@@ -190,5 +192,4 @@ class Bad(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    BIN = sys.argv[1]
-    unittest.main(argv=[sys.argv[0]] + sys.argv[2:], verbosity=1)
+    cli_main.main(["BIN"])
