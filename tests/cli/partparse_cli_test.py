@@ -52,11 +52,13 @@ def completion(content):
 
 
 class FakeLlm:
-    """A loopback HTTP server replying from a script: (status, body) pairs, or "silent" (never answers)."""
+    """A loopback HTTP server replying from a script: (status, body) pairs, or "silent": read the request and
+    never answer (the handler holds the connection open until close(), however long the client waits)."""
 
     def __init__(self, script):
         self.script = list(script)
         self.requests = []
+        self.closing = threading.Event()
         outer = self
 
         class Handler(http.server.BaseHTTPRequestHandler):
@@ -65,7 +67,7 @@ class FakeLlm:
                 outer.requests.append((self.path, dict(self.headers), json.loads(self.rfile.read(n))))
                 step = outer.script.pop(0) if outer.script else (503, "out of script")
                 if step == "silent":
-                    time.sleep(5)
+                    outer.closing.wait()
                     return
                 status, body = step
                 data = body.encode()
@@ -84,6 +86,7 @@ class FakeLlm:
         threading.Thread(target=self.server.serve_forever, daemon=True).start()
 
     def close(self):
+        self.closing.set()  # releases silent handlers first, so nothing outlives the test
         self.server.shutdown()
         self.server.server_close()
 
@@ -189,8 +192,10 @@ class Good(Base):
     def test_embed(self):
         out = os.path.join(self.d, "e.npz")
         r = run(["raise both arms", "--embed", "-o", out])
-        if r.returncode != 0 and b"MiniLM weights not found" in r.stderr:
-            self.skipTest("MiniLM weights not installed (make deps)")
+        # Never skipped: `make deps` (scripts/fetch-minilm.sh) installs the weights, and a suite that passes
+        # without them has not tested --embed.
+        self.assertNotIn(b"MiniLM weights not found", r.stderr,
+                         "the MiniLM weights are missing: run `make deps` (or set GH_MINILM_DIR)")
         self.assertEqual(r.returncode, 0, r.stderr)
         z = np.load(out)
         self.assertEqual(z["part_emb"].shape, (6, 384))
@@ -326,13 +331,21 @@ class Bad(Base):
             srv.close()
 
     def test_server_timeout(self):
+        # The server never answers, so only partparse's own deadline can end the run: --timeout 1 must give up
+        # within the bound plus a generous margin for a loaded machine (a bound, not a speed), exit 1 with one
+        # line naming the timeout, not retry (each retry would cost another full timeout) and write nothing.
         srv = FakeLlm(["silent"])
         try:
-            t0 = time.time()
             out = os.path.join(self.d, "o.npz")
-            r = run(["kick", "--llm", srv.url, "--model", "m", "--timeout", "1", "-o", out])
+            t0 = time.monotonic()
+            try:
+                r = run(["kick", "--llm", srv.url, "--model", "m", "--timeout", "1", "-o", out], timeout=10)
+            except subprocess.TimeoutExpired:
+                self.fail("partparse --timeout 1 still waited on a silent server after 10 s")
+            self.assertLess(time.monotonic() - t0, 10)
             self.assert_one_line_error(r, 1, srv.url, "timed out")
-            self.assertLess(time.time() - t0, 30)  # the deadline ended it, not the server
+            self.assertEqual(len(srv.requests), 1)
+            self.assertFalse(os.path.exists(out))
         finally:
             srv.close()
 

@@ -24,8 +24,12 @@ namespace {
 
 using nlohmann::json;
 
-// One scripted reply per connection: raw bytes to send, or kSilent (read the request, never answer).
+// One scripted reply per connection: raw bytes to send; kSilent: read the request and never answer (the
+// connection stays open until the server is destroyed, and later connections are still served); kTrickle:
+// headers promising a long body, then one byte every 50 ms until the server is destroyed (every read is
+// quick, so only a deadline on the whole request can end it).
 const std::string kSilent = "<silent>";
+const std::string kTrickle = "<trickle>";
 
 class ScriptServer {
   public:
@@ -45,6 +49,7 @@ class ScriptServer {
     ~ScriptServer() {
         stop_ = true;
         thread_.join();
+        for (int c : silent_) ::close(c);
         ::close(fd_);
     }
     std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
@@ -70,7 +75,15 @@ class ScriptServer {
                 if (!replies_.empty()) replies_.pop_front();
             }
             if (reply == kSilent) {
-                while (!stop_) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+                silent_.push_back(c);
+                continue;
+            }
+            if (reply == kTrickle) {
+                const std::string head = "HTTP/1.1 200 OK\r\nContent-Length: 1000000\r\n\r\n";
+                ::send(c, head.data(), head.size(), MSG_NOSIGNAL);
+                while (!stop_ && ::send(c, "x", 1, MSG_NOSIGNAL) == 1) {
+                    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+                }
             } else {
                 ::send(c, reply.data(), reply.size(), MSG_NOSIGNAL);
             }
@@ -103,6 +116,7 @@ class ScriptServer {
     std::mutex mu_;
     std::deque<std::string> replies_;
     std::vector<std::string> requests_;
+    std::vector<int> silent_;  // connections held open unanswered (server thread only)
 };
 
 std::string Reply(int status, const std::string& body, const std::string& reason = "OK") {
@@ -232,6 +246,21 @@ TEST(PartparseHttp, SilentServerTimesOut) {
     }
     // Not a speed assertion: only that the deadline, not the server, ended the call.
     EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(20));
+}
+
+// The timeout bounds the whole request, not each read: a body trickling in forever, a byte every 50 ms, still
+// ends at the deadline (a bound, with a generous margin, not a speed).
+TEST(PartparseHttp, TricklingServerHitsTheDeadline) {
+    ScriptServer s({kTrickle});
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+        HttpPost(s.url(), {}, "{}", 0.5);
+        FAIL();
+    } catch (const HttpError& e) {
+        EXPECT_TRUE(e.timed_out()) << e.what();
+        EXPECT_NE(std::string(e.what()).find("timed out"), std::string::npos) << e.what();
+    }
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(10));
 }
 
 TEST(PartparseHttp, ConnectionRefused) {
@@ -368,7 +397,28 @@ TEST(PartparseLlm, NotACompletion) {
     }
 }
 
-TEST(PartparseLlm, HttpsRejectedUpFront) { EXPECT_THROW(LlmParser(Options("https://example.com")), HttpError); }
+// A server that never answers costs one timeout: not retried (each retry would cost another), the error names
+// the endpoint and the timeout, and the call ends within the bound plus a generous margin.
+TEST(PartparseLlm, SilentServerIsNotRetried) {
+    ScriptServer s({kSilent, Completion(GoodAnswer().dump())});
+    LlmOptions o = Options(s.url(), 2);
+    o.timeout_s = 1;
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+        LlmParser(o).Parse("kick");
+        FAIL();
+    } catch (const LlmError& e) {
+        const std::string m = e.what();
+        EXPECT_EQ(m.rfind(s.url() + "/v1/chat/completions: ", 0), 0u) << m;
+        EXPECT_NE(m.find("timed out"), std::string::npos) << m;
+    }
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(10));
+    EXPECT_EQ(s.requests().size(), 1u);
+}
+
+TEST(PartparseLlm, HttpsRejectedUpFront) {
+    EXPECT_THROW(LlmParser(Options("https://example.com")), HttpError);
+}
 
 }  // namespace
 }  // namespace gh::parse
