@@ -373,6 +373,31 @@ class Bad(Base):
         self.fails(["--cameras", path], 1, path + ": invalid JSON")
         self.fails(["--cameras", os.path.join(self.d, "none.json")], 1, "none.json", "cannot open")
 
+    def test_failed_publish_leaves_existing_folder_as_it_was(self):
+        # An existing folder with the user's files, an earlier view, and a sub-folder where an output must go:
+        # the run fails and the folder is byte for byte what it was (no view, no cameras.json, no stage).
+        os.makedirs(os.path.join(self.out, "0001.png"))
+        write_file(os.path.join(self.out, "0001.png", "mine.txt"), "mine")
+        write_file(os.path.join(self.out, "keep.txt"), "x")
+        write_file(os.path.join(self.out, "0000.png"), "old view")
+
+        def snapshot():
+            out = {}
+            for root, _, files in os.walk(self.out):
+                for f in files:
+                    with open(os.path.join(root, f), "rb") as fh:
+                        out[os.path.relpath(os.path.join(root, f), self.out)] = fh.read()
+            return out, sorted(os.listdir(self.out))
+
+        before = snapshot()
+        r = run([self.ply, "-o", self.out, "--orbit", "2", "--size", "24"])
+        self.assertEqual(r.returncode, 1, r.stderr)
+        err = r.stderr.decode().splitlines()[-1]  # after the progress line
+        self.assertTrue(err.startswith("gsrender: "), err)
+        self.assertIn("0001.png", err)
+        self.assertIn("is a folder", err)
+        self.assertEqual(snapshot(), before)
+
     def test_unwritable_output(self):
         blocker = os.path.join(self.d, "file")
         write_file(blocker, "")
