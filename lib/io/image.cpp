@@ -7,6 +7,7 @@
 #include <ImfOutputFile.h>
 #include <ImfStdIO.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -139,6 +140,48 @@ ExrImage ReadExr(const std::string& path) {
         throw InputError(path, "", std::string("cannot read EXR: ") + e.what());
     }
     return img;
+}
+
+RgbImage ReadRgbImage(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    RgbImage out;
+    if (ext == ".exr") {
+        const ExrImage exr = ReadExr(path);
+        out.width = exr.width;
+        out.height = exr.height;
+        out.rgb.resize(size_t(exr.width) * exr.height * 3);
+        const char* names[3] = {"R", "G", "B"};
+        for (int c = 0; c < 3; ++c) {
+            const std::vector<float>* ch = exr.Find(names[c]);
+            if (!ch) throw InputError(path, std::string("channel '") + names[c] + "'", "is missing");
+            for (size_t i = 0; i < ch->size(); ++i) out.rgb[3 * i + c] = (*ch)[i];
+        }
+        return out;
+    }
+    const std::string bytes = ReadFileBytes(path);
+    cv::Mat img;
+    try {
+        img = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())),
+                           cv::IMREAD_ANYDEPTH | cv::IMREAD_COLOR);
+    } catch (const cv::Exception& e) {
+        throw InputError(path, "", "cannot decode the image: " + e.err);
+    }
+    if (img.empty()) throw InputError(path, "", "cannot decode the image (not a PNG/JPEG/… file, or truncated)");
+    const double max_code = img.depth() == CV_16U ? 65535.0 : 255.0;
+    out.width = img.cols;
+    out.height = img.rows;
+    out.rgb.resize(size_t(img.cols) * img.rows * 3);
+    for (int y = 0; y < img.rows; ++y) {
+        for (int x = 0; x < img.cols; ++x) {
+            float* q = &out.rgb[(size_t(y) * img.cols + x) * 3];
+            for (int c = 0; c < 3; ++c) {
+                const double v = img.depth() == CV_16U ? img.at<cv::Vec3w>(y, x)[2 - c] : img.at<cv::Vec3b>(y, x)[2 - c];
+                q[c] = static_cast<float>(v / max_code);  // OpenCV is BGR
+            }
+        }
+    }
+    return out;
 }
 
 struct Mp4Writer::Impl {

@@ -42,6 +42,17 @@ struct ExrImage {
 // Reads every channel of an EXR file (any pixel type) as float. Throws InputError naming the path.
 ExrImage ReadExr(const std::string& path);
 
+// An RGB image as floats, H×W×3.
+struct RgbImage {
+    int width = 0, height = 0;
+    std::vector<float> rgb;
+};
+
+// Reads an RGB image: OpenEXR by extension (channels R, G, B as stored), otherwise any format OpenCV decodes
+// (PNG, JPEG, …; 8- or 16-bit, gray or with alpha) as codes / max code, no transfer curve (3DGS colours are
+// display-encoded, as gsrender writes them). Throws InputError naming the path (and the missing channel).
+RgbImage ReadRgbImage(const std::string& path);
+
 // Streams 8-bit RGB frames into an MP4 (OpenCV's FFmpeg backend, fourcc 'mp4v'). The frames go to a temporary
 // file in the target folder; Commit() renames it into place, and destroying the writer uncommitted removes
 // it.

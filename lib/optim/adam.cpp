@@ -38,6 +38,17 @@ void Adam::SetLearningRate(int group, double learning_rate) {
     groups_[group].lr = learning_rate;
 }
 
+void Adam::SetColumnScale(int group, std::vector<float> scale) {
+    Group& g = groups_[group];
+    if (static_cast<int>(scale.size()) != g.row_size) {
+        throw Error("Adam: column scale of group '" + g.name + "' needs " + std::to_string(g.row_size) + " values");
+    }
+    for (float v : scale) {
+        if (!(v >= 0) || !std::isfinite(v)) throw Error("Adam: column scales must be finite and non-negative");
+    }
+    g.column_scale = std::move(scale);
+}
+
 void Adam::Step(const std::vector<float*>& params, const std::vector<const float*>& grads) {
     if (params.size() != groups_.size() || grads.size() != groups_.size()) {
         throw Error("Adam: step needs one parameter and one gradient array per group");
@@ -58,12 +69,15 @@ void Adam::Step(const std::vector<float*>& params, const std::vector<const float
         const float eps = static_cast<float>(options_.epsilon * std::sqrt(c2));
         const float fb1 = static_cast<float>(b1), fb2 = static_cast<float>(b2);
         const int64_t n = g.rows * g.row_size;
+        const float* cs = g.column_scale.empty() ? nullptr : g.column_scale.data();
+        const int rs = g.row_size;
         tbb::parallel_for(tbb::blocked_range<int64_t>(0, n, 16384), [&](const tbb::blocked_range<int64_t>& r) {
             for (int64_t i = r.begin(); i < r.end(); ++i) {
                 const float gr = dp[i];
                 m[i] = fb1 * m[i] + (1.0f - fb1) * gr;
                 v[i] = fb2 * v[i] + (1.0f - fb2) * gr * gr;
-                p[i] -= step * m[i] / (std::sqrt(v[i]) + eps);
+                const float s = cs ? step * cs[i % rs] : step;
+                p[i] -= s * m[i] / (std::sqrt(v[i]) + eps);
             }
         });
     }

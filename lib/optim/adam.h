@@ -23,6 +23,9 @@ class Adam {
     // (its moments stay zero and its values are never touched).
     int AddGroup(std::string name, int64_t rows, int row_size, double learning_rate);
     void SetLearningRate(int group, double learning_rate);
+    // Per-column multipliers of the learning rate within a row (size row_size): 3DGS steps the higher SH
+    // coefficients at 1/20 of the DC term's rate within one colour array.
+    void SetColumnScale(int group, std::vector<float> scale);
     double LearningRate(int group) const { return groups_[group].lr; }
     const std::string& Name(int group) const { return groups_[group].name; }
     int num_groups() const { return static_cast<int>(groups_.size()); }
@@ -48,6 +51,7 @@ class Adam {
         int row_size = 0;
         double lr = 0;
         std::vector<float> m, v;
+        std::vector<float> column_scale;  // empty = 1
     };
     AdamOptions options_;
     std::vector<Group> groups_;
