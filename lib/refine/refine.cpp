@@ -18,6 +18,7 @@
 #include "io/npz.h"
 #include "optim/adam.h"
 #include "refine/analytic_guidance.h"
+#include "refine/focal_depth.h"
 #include "refine/palette_guidance.h"
 #include "refine/photometric_guidance.h"
 #include "refine/prompts.h"
@@ -247,7 +248,40 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     popt.focal_prefix = o.focal_prefix;
 
     const bool densify = o.densify < 0 ? o.free_positions : o.densify == 1;
+    const bool depth_on = o.focal_depth < 0 ? o.free_positions : o.focal_depth == 1;
     const double extent = regions.radius[int(Focus::kBody)];
+
+    // The bound body mesh: the focal depth loss renders it, densify binds new Gaussians to it.
+    std::unique_ptr<BoundMesh> mesh;
+    std::unique_ptr<MeshDepthRenderer> depth_renderer;
+    BodySurface surface;
+    const std::string ply_path = o.resume.empty() ? o.input : o.resume;
+    if (depth_on || densify) {
+        if (cloud.binding.empty()) {
+            if (depth_on) {
+                throw InputError(ply_path, "property 'bind_face'",
+                                 "is missing: the focal depth loss needs Gaussians bound to the body (smpl2gs "
+                                 "output), or pass --no-focal-depth");
+            }
+        } else {
+            try {
+                mesh = std::make_unique<BoundMesh>(LoadBoundMesh(cloud, ply_path, o.body_path, o.mesh_path));
+            } catch (const InputError& e) {
+                if (depth_on) throw;
+                cli::Warn(std::string(e.what()) + "; new Gaussians copy their parent's binding");
+            }
+        }
+        if (mesh) {
+            surface.vertices = mesh->vertices;
+            surface.faces = mesh->faces;
+            if (depth_on) depth_renderer = std::make_unique<MeshDepthRenderer>(*mesh);
+        }
+    }
+    ropt.depth_outputs = depth_on;
+    FocalDepthOptions fdo;
+    fdo.lambda_main = o.depth_main_weight;
+    FocalDepthWorkspace fdw;
+    double depth_loss = 0;
 
     optim::Adam adam(optim::AdamOptions{0.9, 0.99, 1e-15});
     AddAdamGroups(adam, o, cloud);
@@ -347,6 +381,20 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
             std::swap(grad_outputs[v].rgb, gres.grad_rgb[v]);  // both buffers stay allocated
             loss += gres.loss[v];
         }
+        if (depth_on) {
+            // λ1·L_fd per view, averaged over the batch like the guidance's terms (docs/sdsrefine.md).
+            const auto td = Clock::now();
+            depth_loss = 0;
+            for (int v = 0; v < B; ++v) {
+                std::vector<float>& g = grad_outputs[v].depth_expected;
+                std::fill(g.begin(), g.end(), 0.0f);
+                if (!g.empty() && g.size() != batch.outputs[v].depth_expected.size()) g.clear();
+                const FocalDepthTerms terms = FocalDepth(*depth_renderer, cams[v], batch.outputs[v].depth_expected,
+                                                         fdo, o.depth_weight / B, &g, &fdw, ropt.near_plane);
+                depth_loss += terms.total / B;
+            }
+            result.depth_seconds += Since(td);
+        }
         if (grads.means.size() != static_cast<size_t>(cloud.size()) * 3) {
             grads = {};
             grads.Resize(cloud.size(), cloud.sh_degree);
@@ -372,8 +420,8 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
             std::vector<uint8_t> keep;
             int64_t appended = 0;
             const DensifyReport rep =
-                Densify(o.densify_options, prune_now && !densify_now, stats.MeanGradient(), extent, nullptr,
-                        Mix(o.seed ^ static_cast<uint64_t>(it)), &cloud, &keep, &appended);
+                Densify(o.densify_options, prune_now && !densify_now, stats.MeanGradient(), extent,
+                        mesh ? &surface : nullptr, Mix(o.seed ^ static_cast<uint64_t>(it)), &cloud, &keep, &appended);
             adam.Reindex(keep, appended);
             stats.Reset(cloud.size());
             cli::Verbose("iteration " + std::to_string(it) + ": cloned " + std::to_string(rep.cloned) + ", split " +
@@ -383,6 +431,7 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
         if (o.log_every > 0 && (it % o.log_every == 0 || it == o.iterations)) {
             std::string line = "iteration " + std::to_string(it) + ": loss " + Format("%.4g", last_loss);
             for (const auto& [k, v] : gres.diagnostics) line += " " + k + " " + Format("%.4g", v);
+            if (depth_on) line += " focal_depth " + Format("%.4g", depth_loss);
             line += " gaussians " + std::to_string(cloud.size());
             cli::Verbose(line);
         }
