@@ -1,0 +1,2 @@
+add_executable(motiongen main.cpp)
+target_link_libraries(motiongen PRIVATE gh_motion gh_cli)
