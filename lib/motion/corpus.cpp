@@ -229,7 +229,7 @@ void RunCorpus(const CorpusOptions& o) {
             auto s = ReadPoseScript(o.posescript, o.amass, &bad);
             samples.insert(samples.end(), s.begin(), s.end());
         }
-        if (o.skip_bad) cli::Info("skipped " + std::to_string(bad.skipped) + " clips with bad input");
+        if (o.skip_bad) cli::Warn("skipped " + std::to_string(bad.skipped) + " clips with bad input");
         for (const auto& p : inv.primitives) c.action_names.push_back(p.id);
         for (const auto& s : samples) {
             if (o.split != "all" && s.split != o.split) continue;
