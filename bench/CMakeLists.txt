@@ -10,3 +10,5 @@ target_link_libraries(minilm_bench PRIVATE gh_text benchmark::benchmark TBB::tbb
 target_compile_definitions(minilm_bench PRIVATE GH_DATA_DIR="${GH_DATA_DIR}")
 add_executable(fid_bench fid_bench.cpp)
 target_link_libraries(fid_bench PRIVATE gh_eval benchmark::benchmark)
+add_executable(sdsrefine_bench sdsrefine_bench.cpp)
+target_link_libraries(sdsrefine_bench PRIVATE gh_refine gh_log gh_body benchmark::benchmark)
