@@ -186,7 +186,7 @@ io::GaussianCloud BodyToGaussians(const BodyModel& model, const RowMatrixX3d& ve
     const float opacity_logit = static_cast<float>(Logit(o.opacity));
     for (int64_t i = 0; i < n; ++i) {
         for (int c = 0; c < 3; ++c) cloud.means[3 * i + c] = static_cast<float>(centers(i, c));
-        Eigen::Vector3d rgb;
+        Eigen::Vector3d rgb = Eigen::Vector3d::Constant(0.5);  // every ColorScheme sets it below
         switch (o.color) {
             case ColorScheme::kRandom: rgb = {Uniform(rng), Uniform(rng), Uniform(rng)}; break;
             case ColorScheme::kGray: rgb = {0.5, 0.5, 0.5}; break;
