@@ -10,6 +10,8 @@ target_link_libraries(minilm_bench PRIVATE gh_text benchmark::benchmark TBB::tbb
 target_compile_definitions(minilm_bench PRIVATE GH_DATA_DIR="${GH_DATA_DIR}")
 add_executable(fid_bench fid_bench.cpp)
 target_link_libraries(fid_bench PRIVATE gh_eval benchmark::benchmark)
+add_executable(focal_depth_demo focal_depth_demo.cpp)  # not Google Benchmark: issue #10's focal depth demo
+target_link_libraries(focal_depth_demo PRIVATE gh_refine_depth gh_optim gh_body gh_splat TBB::tbb)
 add_executable(sdsrefine_bench sdsrefine_bench.cpp)
 target_link_libraries(sdsrefine_bench PRIVATE gh_refine gh_log gh_body benchmark::benchmark)
 add_executable(motiongen_corpus_bench motiongen_corpus_bench.cpp)
