@@ -13,6 +13,7 @@
 #include "io/npz.h"
 #include "motion/synthetic.h"
 #include "parse/lexicon.h"
+#include "parse/meaning_parser.h"
 #include "parse/rule_parser.h"
 
 namespace gh::motion {
@@ -76,6 +77,7 @@ void CorpusOptions::Check() const {
     if (real && humanml3d.empty() && kitml.empty() && posescript.empty())
         throw UsageError("--amass needs --humanml3d, --kitml or --posescript (the captions)");
     if (synthetic && (count < 1 || count > 100000000)) throw UsageError("--count must be in 1..100000000");
+    if (parser != "rules" && parser != "meaning") throw UsageError("--parser must be rules or meaning");
     if (split != "train" && split != "val" && split != "test" && split != "all")
         throw UsageError("--split must be train, val, test or all");
     if (keyframes.mode != "peaks" && keyframes.mode != "interval" && keyframes.mode != "both")
@@ -105,10 +107,26 @@ Corpus MakeSyntheticCorpus(const ActionInventory& inv, uint64_t seed, const std:
     return c;
 }
 
-void ParseCorpusTexts(Corpus* c, const std::string& lexicon_path) {
+void ParseCorpusTexts(Corpus* c, const std::string& lexicon_path, const std::string& parser,
+                      const std::string& actions_path) {
     const parse::RuleParser rules(parse::LoadLexicon(parse::ResolveLexiconPath(lexicon_path)));
     c->parsed_part_texts.assign(c->size(), {});
     c->parsed_text.assign(c->size(), "");
+    if (parser == "meaning") {
+        parse::MeaningOptions mo;
+        mo.actions_path = actions_path;
+        const parse::MeaningParser meaning(rules.lexicon(), mo);
+        // Chunks keep the batched MiniLM passes large; the encoder parallelises inside each.
+        for (size_t b = 0; b < c->size(); b += 256) {
+            const size_t e = std::min(c->size(), b + 256);
+            const auto got = meaning.ParseBatch({c->text.begin() + b, c->text.begin() + e});
+            for (size_t i = b; i < e; ++i) {
+                c->parsed_text[i] = got[i - b].text;
+                for (int k = 0; k < 6; ++k) c->parsed_part_texts[i][k] = got[i - b].part_texts[k];
+            }
+        }
+        return;
+    }
     tbb::parallel_for(tbb::blocked_range<size_t>(0, c->size(), 512), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t i = r.begin(); i < r.end(); ++i) {
             const parse::ParsedPrompt p = rules.Parse(c->text[i]);
@@ -186,16 +204,16 @@ std::string Percent(double v) {
     return buf;
 }
 
-void Report(const Corpus& c, const std::string& path) {
+void Report(const Corpus& c, const std::string& path, const std::string& parser) {
     const std::string split = std::find(c.split.begin(), c.split.end(), "test") != c.split.end() ? "test" : "";
     nlohmann::json j;
     j["split"] = split.empty() ? "all rows" : split;
-    j["parser"] = "partparse rules";
+    j["parser"] = "partparse " + parser;
     j["all"] = AgreementJson(MeasureAgreement(c, split));
     j["heldout_phrasings"] = AgreementJson(MeasureAgreement(c, split, kHeldoutPhrasing));
     j["heldout_combinations"] = AgreementJson(MeasureAgreement(c, split, kHeldoutCombination));
     const Agreement a = MeasureAgreement(c, split);
-    std::string line = "partparse agreement on " + std::string(j["split"]) + " (" + std::to_string(a.rows) +
+    std::string line = "partparse (" + parser + ") agreement on " + std::string(j["split"]) + " (" + std::to_string(a.rows) +
                        " rows), moving / exact text:";
     for (int p = 0; p < 6; ++p)
         line += std::string(" ") + body::kPartNames[p] + " " + Percent(a.moving[p]) + "/" + Percent(a.exact[p]);
@@ -244,7 +262,7 @@ void RunCorpus(const CorpusOptions& o) {
         }
         if (c.size() == 0) throw Error("no samples: the datasets hold no clip of the requested split");
     }
-    if (o.parse) ParseCorpusTexts(&c, o.lexicon_path);
+    if (o.parse) ParseCorpusTexts(&c, o.lexicon_path, o.parser, o.actions_path);
     if (!o.synthetic) c.part_texts = c.parsed_part_texts;  // no ground truth: the parser's texts stand in
     if (c.part_texts.empty()) c.part_texts.assign(c.size(), {kDoNothing, kDoNothing, kDoNothing, kDoNothing, kDoNothing, kDoNothing});
     WriteCorpus(o.output, c, o.seed, o.compress);
@@ -253,7 +271,7 @@ void RunCorpus(const CorpusOptions& o) {
     std::snprintf(rate, sizeof rate, " in %.2f s (%.0f samples/s)", secs, c.size() / secs);
     cli::Info("wrote " + std::to_string(c.size()) + " samples to " + o.output + rate);
     if (!o.report.empty()) {
-        Report(c, o.report);
+        Report(c, o.report, o.parser);
     }
 }
 

@@ -21,6 +21,7 @@ struct CorpusOptions {
     std::string actions_path;   // empty = LoadActionInventory's search
     std::string lexicon_path;   // partparse's lexicon; empty = its search
     bool parse = true;          // run partparse on every sentence (parsed_part_texts)
+    std::string parser = "rules";  // partparse backend: rules (fast, the default) or meaning (MiniLM match)
     // Real datasets.
     std::string amass, humanml3d, kitml, posescript;
     KeyframeOptions keyframes;
@@ -53,7 +54,9 @@ struct Corpus {
 Corpus MakeSyntheticCorpus(const ActionInventory& inv, uint64_t seed, const std::string& split, int64_t count);
 
 // Fills parsed_part_texts / parsed_text with partparse's rule backend (library call, in parallel).
-void ParseCorpusTexts(Corpus* corpus, const std::string& lexicon_path);
+// `parser` "meaning" uses partparse's meaning backend (MiniLM against the inventory at `actions_path`).
+void ParseCorpusTexts(Corpus* corpus, const std::string& lexicon_path, const std::string& parser = "rules",
+                      const std::string& actions_path = "");
 
 // partparse's agreement with the ground truth, per part, over the rows whose split is `split` (all rows when
 // empty): `moving` — both say the part moves or both say "do nothing"; `exact` — the same text (case and spacing

@@ -182,6 +182,7 @@ ParsedPrompt LlmParser::Parse(std::string_view prompt) const {
             if (!retry) {
                 ParsedPrompt out;
                 reason = ValidateAnswer(content, &out);
+                if (reason.empty() && options_.check) reason = options_.check(out);
                 if (reason.empty()) {
                     out.prompt = std::string(prompt);
                     return out;

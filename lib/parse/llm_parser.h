@@ -2,6 +2,7 @@
 // the six-part schema (seed 000 stage 1), validated, retried a bounded number of times.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -18,6 +19,9 @@ struct LlmOptions {
     int retries = 2;          // extra attempts after an invalid answer or a 5xx / 429 status
     int max_tokens = 512;
     std::string prompt_path;  // system prompt template; empty = parse/llm_prompt.txt in the data folder
+    // Extra check of a schema-valid answer (partparse: every part text must match the action inventory);
+    // a non-empty reason makes the answer invalid (retried, then LlmError). Empty = none.
+    std::function<std::string(const ParsedPrompt&)> check;
 };
 
 // The URL the request goes to: `url` as given when it already ends with /chat/completions, otherwise

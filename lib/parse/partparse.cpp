@@ -10,6 +10,7 @@
 #include "io/npz.h"
 #include "parse/http_client.h"
 #include "parse/lexicon.h"
+#include "parse/meaning_parser.h"
 #include "parse/rule_parser.h"
 #include "text/minilm.h"
 
@@ -85,6 +86,8 @@ void PartparseOptions::Check() const {
     if (!(llm.timeout_s > 0) || llm.timeout_s > 3600)
         throw UsageError("--timeout must be in (0, 3600] seconds");
     if (llm.retries < 0 || llm.retries > 10) throw UsageError("--retries must be in 0..10");
+    if (parser != "meaning" && parser != "rules") throw UsageError("--parser must be meaning or rules");
+    if (threshold >= 1) throw UsageError("--threshold must be below 1");
 }
 
 std::vector<std::string> ReadPrompts(const PartparseOptions& o) {
@@ -115,14 +118,26 @@ std::vector<std::string> ReadPrompts(const PartparseOptions& o) {
 std::vector<ParsedPrompt> ParsePrompts(const PartparseOptions& o, const std::vector<std::string>& prompts) {
     const std::string lexicon = ResolveLexiconPath(o.lexicon_path);
     const RuleParser rules(LoadLexicon(lexicon));
+    MeaningOptions mo;
+    mo.actions_path = o.actions_path;
+    mo.minilm_dir = o.minilm_dir;
+    if (o.threshold >= 0) mo.threshold = o.threshold;
+    // The meaning parser is the offline backend, and the LLM's answers are checked against its inventory.
+    std::unique_ptr<MeaningParser> meaning;
+    const bool offline = !o.use_llm || o.llm_fallback;
+    if ((offline && o.parser == "meaning") || (o.use_llm && o.llm_check))
+        meaning = std::make_unique<MeaningParser>(rules.lexicon(), mo);
     std::unique_ptr<LlmParser> llm;
     if (o.use_llm) {
+        LlmOptions lo = o.llm;
+        if (o.llm_check) lo.check = [&meaning](const ParsedPrompt& p) { return meaning->CheckPartTexts(p); };
         try {
-            llm = std::make_unique<LlmParser>(o.llm);
+            llm = std::make_unique<LlmParser>(lo);
         } catch (const HttpError& e) {
             throw LlmError(o.llm.url + ": " + e.what());
         }
     }
+    if (!llm && meaning && o.parser == "meaning") return meaning->ParseBatch(prompts);
     std::vector<ParsedPrompt> out;
     for (const auto& p : prompts) {
         if (llm) {
@@ -131,10 +146,10 @@ std::vector<ParsedPrompt> ParsePrompts(const PartparseOptions& o, const std::vec
                 continue;
             } catch (const LlmError& e) {
                 if (!o.llm_fallback) throw;
-                cli::Warn(std::string("LLM failed (") + e.what() + "); using the rule parser");
+                cli::Warn(std::string("LLM failed (") + e.what() + "); using the " + o.parser + " parser");
             }
         }
-        out.push_back(rules.Parse(p));
+        out.push_back(o.parser == "meaning" ? meaning->Parse(p) : rules.Parse(p));
     }
     return out;
 }

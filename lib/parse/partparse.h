@@ -17,6 +17,10 @@ struct PartparseOptions {
     bool json = false;                 // force JSON whatever the extension
     bool batch = false;                // (N,) layout even for one prompt
     std::string lexicon_path;          // empty = ResolveLexiconPath's search
+    std::string parser = "meaning";    // offline backend: "meaning" (inventory + MiniLM) or "rules"
+    std::string actions_path;          // the action inventory; empty = its search (data/motion/actions.json)
+    double threshold = -1;             // meaning match threshold; < 0 = kDefaultMeaningThreshold
+    bool llm_check = true;             // LLM part texts must match the inventory (meaning threshold)
     bool use_llm = false;              // set when --llm is given
     LlmOptions llm;
     bool llm_fallback = false;  // on LLM failure warn and use the rules instead of failing

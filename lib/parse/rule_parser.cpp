@@ -84,7 +84,8 @@ struct Slot {
 
 class Parse1 {
   public:
-    Parse1(const Lexicon& lex, std::string_view prompt) : lex_(lex), prompt_(prompt) {}
+    Parse1(const Lexicon& lex, std::string_view prompt, std::vector<RuleClause>* clauses = nullptr)
+        : lex_(lex), prompt_(prompt), clauses_(clauses) {}
     ParsedPrompt Run();
 
   private:
@@ -125,6 +126,7 @@ class Parse1 {
 
     const Lexicon& lex_;
     std::string_view prompt_;
+    std::vector<RuleClause>* clauses_;  // filled when not null
     std::vector<std::string> appearance_;
     std::array<Slot, kNumParts> slots_;
     const VerbEntry* last_verb_ = nullptr;
@@ -241,6 +243,7 @@ std::string Parse1::OrigSpan(const std::vector<Token>& t, size_t begin, size_t e
 void Parse1::Add(const std::string& part, int priority, const std::string& text) {
     const int p = PartIndex(part);
     if (p < 0 || text.empty()) return;
+    if (clauses_ && !clauses_->empty()) clauses_->back().assignments.push_back({part, priority, text});
     Slot& s = slots_[p];
     if (priority < s.priority) return;
     if (priority > s.priority) {
@@ -329,6 +332,21 @@ void Parse1::Clause(const std::vector<Token>& t, size_t begin, size_t end) {
     // "without moving the arms and [without moving the] legs"
     if (!vm.verb && !negated && last_negated_ && !mentions.empty()) negated = true;
     last_negated_ = negated;
+    if (clauses_) {
+        RuleClause c;
+        for (size_t i = begin; i < end; ++i) {
+            if (!IsPunct(t[i].low)) c.words.push_back(lex_.possessives.count(t[i].low) ? "the" : t[i].low);
+        }
+        c.has_verb = vm.verb != nullptr;
+        c.negated = negated;
+        for (const auto& m : mentions) {
+            if (!m.mover) continue;
+            c.movers.push_back(m.part);
+            c.plural = c.plural || m.plural || m.side == "both";
+        }
+        if (!vm.verb && !negated && last_verb_) c.reused_verb = last_verb_->key;
+        clauses_->push_back(std::move(c));
+    }
     if (!vm.verb && !negated) {
         if (!last_verb_) return;
         vm = {last_verb_, begin, begin};  // "raises the left arm and [raises] the right leg"
@@ -551,5 +569,11 @@ ParsedPrompt Parse1::Run() {
 }  // namespace
 
 ParsedPrompt RuleParser::Parse(std::string_view prompt) const { return Parse1(lex_, prompt).Run(); }
+
+RuleAnalysis RuleParser::Analyze(std::string_view prompt) const {
+    RuleAnalysis a;
+    a.parsed = Parse1(lex_, prompt, &a.clauses).Run();
+    return a;
+}
 
 }  // namespace gh::parse

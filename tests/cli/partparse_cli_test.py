@@ -132,9 +132,26 @@ class Good(Base):
         self.assertEqual(list(z["part_names"]), PARTS)
         self.assertEqual(z["part_texts"].shape, (6,))
         self.assertEqual(list(z["part_texts"]),
-                         ["do nothing"] * 4 + ["kick with the left leg", "do nothing"])
+                         ["do nothing"] * 4 + ["kick forward with the left leg", "do nothing"])
         self.assertNotIn("object", z.files)
-        self.assertEqual(str(z["parser"]), "rules")
+        self.assertEqual(str(z["parser"]), "meaning")
+
+    def test_rules_backend(self):
+        out = os.path.join(self.d, "parts.json")
+        r = run(["Iron Man kicks with his left leg", "--parser", "rules", "-o", out])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        j = read_json(out)
+        self.assertEqual(j["part_texts"], ["do nothing"] * 4 + ["kick with the left leg", "do nothing"])
+        self.assertEqual(j["parser"], "rules")
+        r = run(["raise both arms", "--parser", "neural", "-o", out])
+        self.assertEqual(r.returncode, 2)
+
+    def test_meaning_backend_explicit_rest(self):
+        out = os.path.join(self.d, "parts.json")
+        r = run(["a woman bends her right knee with her arms at her sides", "-o", out])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        j = read_json(out)
+        self.assertEqual(j["part_texts"], ["do nothing"] * 5 + ["bend the right knee"])
 
     def test_object_keys(self):
         out = os.path.join(self.d, "parts.npz")
@@ -165,7 +182,7 @@ class Good(Base):
         self.assertEqual(z["text"].shape, (3,))
         self.assertEqual(z["part_texts"].shape, (3, 6))
         self.assertEqual(z["part_names"].shape, (6,))
-        self.assertEqual(str(z["part_texts"][1, 4]), "kick with the left leg")
+        self.assertEqual(str(z["part_texts"][1, 4]), "kick forward with the left leg")
         self.assertEqual(list(z["object"]), ["", "", "cup"])
         self.assertEqual(list(z["contact_part"]), ["", "", "right hand"])
 
@@ -173,7 +190,7 @@ class Good(Base):
         r = run(["-", "-o", "-", "--json"], stdin=b"a person nods\n")
         self.assertEqual(r.returncode, 0, r.stderr)
         j = json.loads(r.stdout)
-        self.assertEqual(j["part_texts"][0], "nod the head")
+        self.assertEqual(j["part_texts"][0], "nod")
 
     def test_text_file_batch_json_and_forced_batch(self):
         f = os.path.join(self.d, "p.txt")
@@ -232,6 +249,17 @@ class Good(Base):
         finally:
             srv.close()
 
+    def test_llm_answer_checked_against_inventory(self):
+        off = answer(head="the quarterly tax report")
+        srv = FakeLlm([(200, completion(json.dumps(off))), (200, completion(json.dumps(answer())))])
+        try:
+            r = run(["kick", "--llm", srv.url, "--model", "m", "-o", "-", "--json", "--retries", "1"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertEqual(len(srv.requests), 2)
+            self.assertIn("matches no action of the inventory", json.dumps(srv.requests[1]))
+        finally:
+            srv.close()
+
     def test_llm_invalid_then_valid_is_retried(self):
         bad = answer()
         del bad["torso"]
@@ -252,9 +280,9 @@ class Good(Base):
                      "-o", "-", "--json"])
             self.assertEqual(r.returncode, 0, r.stderr)
             j = json.loads(r.stdout)
-            self.assertEqual(j["parser"], "rules")
+            self.assertEqual(j["parser"], "meaning")
             self.assertEqual(j["part_texts"][1], "raise the left arm")
-            self.assertIn(b"using the rule parser", r.stderr)
+            self.assertIn(b"using the meaning parser", r.stderr)
             self.assertIn(b"HTTP 500", r.stderr)
         finally:
             srv.close()

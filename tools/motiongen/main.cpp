@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
     corpus->add_option("--actions", c.actions_path, "Action inventory (default: $GH_ACTIONS, else data/motion/actions.json)");
     corpus->add_option("--lexicon", c.lexicon_path, "partparse's rule lexicon (default: its own search)");
     corpus->add_flag("--no-parse", no_parse, "Leave out partparse's part texts (parsed_part_texts)");
+    corpus->add_option("--parser", c.parser, "partparse backend for the parsed part texts: rules or meaning")
+        ->capture_default_str();
     corpus->add_option("--report", c.report, "Also write partparse's per-part agreement with the ground truth (JSON)");
     corpus->add_option("--amass", c.amass, "AMASS root (the folders of *_poses.npz)");
     corpus->add_option("--humanml3d", c.humanml3d, "HumanML3D folder: texts/, index.csv, train/val/test.txt");

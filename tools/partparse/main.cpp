@@ -8,7 +8,9 @@ int main(int argc, char** argv) {
         "Generalise a motion prompt (\"Iron Man kicks with his left leg\" -> \"a person kicks with the\n"
         "left leg\", appearance \"Iron Man\") and split it into what each of the six parts does: head,\n"
         "left_arm, right_arm, torso, left_leg, right_leg (\"do nothing\" when not moved). The default\n"
-        "backend is a deterministic rule parser (data/parse/lexicon.json); --llm asks an\n"
+        "backend matches each clause by meaning (MiniLM) against the action inventory\n"
+        "(data/motion/actions.json), with the rule parser (data/parse/lexicon.json) for subjects, sides,\n"
+        "negation and what the inventory lacks; --parser rules is the rules alone; --llm asks an\n"
         "OpenAI-compatible chat endpoint instead. One prompt keeps DESIGN §2's shapes; several\n"
         "(--text-file, stdin) give (N,) / (N,6) arrays. See docs/tools/partparse.md.",
         /*stochastic=*/false);
@@ -29,6 +31,17 @@ int main(int argc, char** argv) {
         ->type_name("DIR");
     app.add_option("--lexicon", o.lexicon_path,
                    "Rule lexicon (default: $GH_PARTPARSE_LEXICON, else $GH_DATA_DIR/parse/lexicon.json)");
+    app.add_option("--parser", o.parser,
+                   "Offline backend: meaning (rules + MiniLM match against data/motion/actions.json) or rules")
+        ->check(CLI::IsMember({"meaning", "rules"}))
+        ->capture_default_str();
+    app.add_option("--actions", o.actions_path,
+                   "Action inventory (default: $GH_ACTIONS, else $GH_DATA_DIR/motion/actions.json)")
+        ->type_name("FILE");
+    app.add_option("--threshold", o.threshold,
+                   "Least MiniLM cosine a clause needs to match an inventory action (default 0.54)");
+    app.add_flag("!--no-llm-check", o.llm_check,
+                 "Do not require the LLM's part texts to match the action inventory");
     auto* llm =
         app.add_option("--llm", o.llm.url,
                        "OpenAI-compatible server, http://HOST:PORT (POSTs /v1/chat/completions) or a full "

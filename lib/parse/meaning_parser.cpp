@@ -1,0 +1,541 @@
+#include "parse/meaning_parser.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "io/error.h"
+#include "motion/inventory.h"
+#include "parse/rule_parser.h"
+#include "text/minilm.h"
+
+namespace gh::parse {
+namespace {
+
+using motion::ActionInventory;
+using motion::Side;
+
+const char* Category(int part) {
+    static const char* cats[kNumParts] = {"head", "arm", "arm", "torso", "leg", "leg"};
+    return cats[part];
+}
+
+bool Sided(int part) { return part == 1 || part == 2 || part == 4 || part == 5; }
+
+std::vector<std::string> SplitWords(const std::string& s) {
+    std::vector<std::string> out;
+    size_t i = 0;
+    while (i < s.size()) {
+        while (i < s.size() && s[i] == ' ') ++i;
+        size_t j = i;
+        while (j < s.size() && s[j] != ' ') ++j;
+        if (j > i) out.push_back(s.substr(i, j - i));
+        i = j;
+    }
+    return out;
+}
+
+std::string JoinWords(const std::vector<std::string>& w, size_t b = 0, size_t e = std::string::npos) {
+    std::string out;
+    for (size_t i = b; i < std::min(e, w.size()); ++i) out += (out.empty() ? "" : " ") + w[i];
+    return out;
+}
+
+std::string ReplaceAll(std::string s, const std::string& from, const std::string& to) {
+    for (size_t p = 0; (p = s.find(from, p)) != std::string::npos; p += to.size())
+        s.replace(p, from.size(), to);
+    return s;
+}
+
+// One embedded inventory phrasing.
+struct Entry {
+    std::string text;      // normalised, side words removed
+    int primitive = -1;    // definition primitive, or
+    int composition = -1;  // composition
+    bool rest = false;
+    bool both = false;         // a both-sides rest phrasing ("with the arms at the sides")
+    bool other_first = false;  // the template's first side placeholder is {other} ("stand on the other leg")
+};
+
+}  // namespace
+
+struct MeaningParser::Impl {
+    Lexicon lex;  // with the inventory's verbs
+    RuleParser rules{Lexicon{}};
+    ActionInventory inv;
+    std::shared_ptr<const text::MiniLmEncoder> encoder;
+    std::vector<Entry> entries;
+    Eigen::MatrixXf emb;  // entries × 384, unit rows
+    double embed_seconds = 0;
+
+    // Lower-case words → the text matched: leading auxiliaries dropped, the first verb in its base form,
+    // side words removed ("both" → "the"), "the the" collapsed.
+    std::string Normalize(const std::vector<std::string>& words) const {
+        std::vector<std::string> w;
+        bool verb_done = false;
+        for (const auto& x : words) {
+            if (w.empty() && !verb_done && lex.auxiliaries.count(x)) continue;
+            std::string y = x;
+            if (!verb_done) {
+                if (const auto* heads = lex.HeadsOf(y)) {
+                    y = heads->front();
+                    verb_done = true;
+                }
+            }
+            if (y == "left" || y == "right") continue;
+            if (y == "both") y = "the";
+            if (y == "the" && !w.empty() && w.back() == "the") continue;
+            w.push_back(y);
+        }
+        return JoinWords(w);
+    }
+
+    std::string TemplateText(const std::string& templ) const {
+        std::string s = ReplaceAll(templ, "{side}", "");
+        s = ReplaceAll(s, "{other}", "");
+        s = ReplaceAll(s, "{poss}", "the");
+        return Normalize(SplitWords(s));
+    }
+
+    void AddEntries(const std::vector<std::string>& templates, Entry base) {
+        for (const auto& t : templates) {
+            Entry e = base;
+            e.text = TemplateText(t);
+            const size_t ps = t.find("{side}"), po = t.find("{other}");
+            e.other_first = po != std::string::npos && (ps == std::string::npos || po < ps);
+            if (!e.text.empty()) entries.push_back(std::move(e));
+        }
+    }
+
+    void Build() {
+        for (size_t i = 0; i < inv.primitives.size(); ++i) {
+            const auto& p = inv.primitives[i];
+            if (p.mirrored) continue;
+            Entry e;
+            e.primitive = static_cast<int>(i);
+            e.rest = p.rest;
+            AddEntries(p.phrasing_templates, e);  // never the held-out phrasings: they are the test
+            AddEntries(p.with_templates, e);
+            e.both = true;
+            AddEntries(p.both_with_templates, e);
+        }
+        for (size_t i = 0; i < inv.compositions.size(); ++i) {
+            const auto& c = inv.compositions[i];
+            if (c.mirrored) continue;
+            Entry e;
+            e.composition = static_cast<int>(i);
+            AddEntries(c.phrasing_templates, e);
+        }
+        // One entry per distinct (text, meaning).
+        std::vector<std::string> texts;
+        for (const auto& e : entries) texts.push_back(e.text);
+        const auto t0 = std::chrono::steady_clock::now();
+        emb = encoder->EncodeBatch(texts);
+        embed_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+
+    // The parts an entry moves (primitive: its part; composition: its non-rest parts), ignoring sides.
+    std::set<std::string> Categories(const Entry& e) const {
+        std::set<std::string> out;
+        if (e.primitive >= 0) out.insert(Category(inv.primitives[e.primitive].part));
+        if (e.composition >= 0) {
+            const auto& c = inv.compositions[e.composition];
+            for (int p = 0; p < kNumParts; ++p) {
+                if (c.parts[p] != inv.rest[p]) out.insert(Category(p));
+            }
+        }
+        return out;
+    }
+
+    // Best entry for an embedding; `movers` (part categories the clause names) break near ties. `skip` is an
+    // entry left out (calibration).
+    std::pair<int, double> Best(const Eigen::VectorXf& q, const std::vector<std::string>& movers,
+                                double margin, int skip = -1) const {
+        const Eigen::VectorXf s = emb * q;
+        int best = -1, agree = -1;
+        for (int i = 0; i < static_cast<int>(entries.size()); ++i) {
+            if (i == skip) continue;
+            if (best < 0 || s[i] > s[best]) best = i;
+            if (movers.empty()) continue;
+            const auto cats = Categories(entries[i]);
+            bool ok = false;
+            for (const auto& m : movers) ok = ok || cats.count(m);
+            if (ok && (agree < 0 || s[i] > s[agree])) agree = i;
+        }
+        if (agree >= 0 && s[agree] >= s[best] - margin) best = agree;
+        return {best, best < 0 ? -1.0 : static_cast<double>(s[best])};
+    }
+};
+
+namespace {
+
+std::mutex cache_mutex;
+std::map<std::string, std::weak_ptr<const MeaningParser::Impl>> cache;
+
+Lexicon WithInventoryVerbs(Lexicon lex, const ActionInventory& inv) {
+    for (const auto& [base, forms] : inv.verbs) {
+        if (lex.verbs.count(base)) continue;
+        VerbEntry e;
+        e.key = base;
+        e.words = {base};
+        std::vector<std::string> all = {base, forms[0], forms[1], forms[2]};
+        for (const auto& f : all) {
+            // "left" (leave), "face", "set": words that mean something else to the rules stay theirs.
+            if (lex.sides.count(f) || lex.part_words.count(f) || lex.determiners.count(f)) continue;
+            auto& heads = lex.forms_to_heads[f];
+            if (std::find(heads.begin(), heads.end(), base) == heads.end()) heads.push_back(base);
+        }
+        lex.verbs[base] = std::move(e);
+    }
+    return lex;
+}
+
+struct Slot {
+    int priority = 0;
+    std::vector<std::string> texts;
+};
+
+void Add(std::array<Slot, kNumParts>* slots, int part, int priority, const std::string& text) {
+    Slot& s = (*slots)[part];
+    if (priority < s.priority) return;
+    if (priority > s.priority) {
+        s.priority = priority;
+        s.texts.clear();
+    }
+    if (std::find(s.texts.begin(), s.texts.end(), text) == s.texts.end()) s.texts.push_back(text);
+}
+
+// The side words of a clause in order, and whether it speaks of both sides.
+struct SideInfo {
+    std::vector<Side> sides;
+    bool both = false;
+};
+
+SideInfo Sides(const RuleClause& c) {
+    SideInfo s;
+    for (const auto& w : c.words) {
+        if (w == "left") s.sides.push_back(Side::kLeft);
+        if (w == "right") s.sides.push_back(Side::kRight);
+        if (w == "both") s.both = true;
+    }
+    s.both = s.both || (c.plural && s.sides.empty());
+    return s;
+}
+
+Side Opposite(Side s) { return s == Side::kLeft ? Side::kRight : Side::kLeft; }
+
+}  // namespace
+
+MeaningParser::MeaningParser(Lexicon lexicon, const MeaningOptions& options) : options_(options) {
+    const std::string actions = motion::ResolveActionInventoryPath(options.actions_path);
+    const std::string minilm = text::ResolveMiniLmDir(options.minilm_dir);
+    const std::string key = actions + "\n" + lexicon.source + "\n" + minilm;
+    std::lock_guard<std::mutex> lock(cache_mutex);
+    if (auto hit = cache[key].lock()) {
+        impl_ = hit;
+        return;
+    }
+    auto impl = std::make_shared<Impl>();
+    impl->inv = motion::LoadActionInventory(actions);
+    impl->lex = WithInventoryVerbs(std::move(lexicon), impl->inv);
+    impl->rules = RuleParser(impl->lex);
+    impl->encoder = std::make_shared<const text::MiniLmEncoder>(text::MiniLmEncoder::Load(minilm));
+    impl->Build();
+    cache[key] = impl;
+    impl_ = std::move(impl);
+}
+
+MeaningParser::~MeaningParser() = default;
+MeaningParser::MeaningParser(MeaningParser&&) noexcept = default;
+
+size_t MeaningParser::NumPhrasings() const { return impl_->entries.size(); }
+double MeaningParser::EmbedSeconds() const { return impl_->embed_seconds; }
+
+MeaningMatch MeaningParser::Match(const std::string& phrase) const {
+    const Impl& m = *impl_;
+    const auto [best, score] = m.Best(m.encoder->Encode(m.Normalize(SplitWords(phrase))), {}, 0);
+    MeaningMatch out;
+    if (best < 0) return out;
+    const Entry& e = m.entries[best];
+    out.score = score;
+    out.entry = e.primitive >= 0 ? m.inv.primitives[e.primitive].id : m.inv.compositions[e.composition].id;
+    out.phrasing = e.text;
+    out.rest = e.rest;
+    return out;
+}
+
+std::string MeaningParser::CheckPartTexts(const ParsedPrompt& parsed) const {
+    const Impl& m = *impl_;
+    std::vector<std::string> texts;
+    std::vector<int> parts;
+    for (int p = 0; p < kNumParts; ++p) {
+        if (parsed.part_texts[p] == kDoNothing) continue;
+        std::vector<std::string> w;
+        for (auto x : SplitWords(parsed.part_texts[p])) {
+            for (auto& ch : x) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+            w.push_back(m.lex.possessives.count(x) ? "the" : x);
+        }
+        texts.push_back(m.Normalize(w));
+        parts.push_back(p);
+    }
+    if (texts.empty()) return "";
+    const Eigen::MatrixXf q = m.encoder->EncodeBatch(texts);
+    for (size_t i = 0; i < texts.size(); ++i) {
+        const auto [best, score] = m.Best(q.row(i).transpose(), {}, 0);
+        if (score >= options_.threshold) continue;
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.2f", score);
+        return std::string(kPartNames[parts[i]]) + " '" + parsed.part_texts[parts[i]] +
+               "' matches no action of the inventory (best " + buf + ", '" + m.entries[best].text + "')";
+    }
+    return "";
+}
+
+ParsedPrompt MeaningParser::Parse(std::string_view prompt) const {
+    return ParseBatch({std::string(prompt)}).front();
+}
+
+std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::string>& prompts) const {
+    const Impl& m = *impl_;
+    struct Piece {
+        size_t prompt, clause;
+        size_t begin, end;  // word span of the clause's words (with a reused verb prefixed)
+        int group;          // 0 the whole clause, 1 its head before "with", 2 the "with …" tail
+    };
+    std::vector<RuleAnalysis> analyses;
+    std::vector<std::vector<std::vector<std::string>>> words;  // per prompt, per clause
+    std::vector<Piece> pieces;
+    std::vector<std::string> texts;
+    for (size_t i = 0; i < prompts.size(); ++i) {
+        analyses.push_back(m.rules.Analyze(prompts[i]));
+        words.emplace_back();
+        for (size_t k = 0; k < analyses[i].clauses.size(); ++k) {
+            const RuleClause& c = analyses[i].clauses[k];
+            std::vector<std::string> w = c.words;
+            if (!c.reused_verb.empty()) {
+                auto v = SplitWords(c.reused_verb);
+                w.insert(w.begin(), v.begin(), v.end());
+            }
+            words[i].push_back(w);
+            // A held object's clause ("holding an axe in the right hand") stays with the holding rules.
+            bool holds = !analyses[i].parsed.object.empty();
+            for (const auto& ow : SplitWords(analyses[i].parsed.object))
+                holds = holds && std::find(w.begin(), w.end(), ow) != w.end();
+            if (c.negated || w.empty() || holds) continue;
+            pieces.push_back({i, k, 0, w.size(), 0});
+            texts.push_back(m.Normalize(w));
+            const auto with = std::find(w.begin() + 1, w.end(), "with");
+            if (with != w.end() && with + 1 != w.end()) {
+                const size_t at = with - w.begin();
+                pieces.push_back({i, k, 0, at, 1});
+                texts.push_back(m.Normalize({w.begin(), w.begin() + at}));
+                pieces.push_back({i, k, at, w.size(), 2});
+                texts.push_back(m.Normalize({w.begin() + at, w.end()}));
+            }
+        }
+    }
+    const Eigen::MatrixXf q = texts.empty() ? Eigen::MatrixXf() : m.encoder->EncodeBatch(texts);
+
+    std::vector<ParsedPrompt> out;
+    size_t next_piece = 0;
+    for (size_t i = 0; i < prompts.size(); ++i) {
+        RuleAnalysis& a = analyses[i];
+        std::array<Slot, kNumParts> slots;
+        std::vector<std::string> summary;  // third-person canonical texts for an ungrammatical `text`
+        for (size_t k = 0; k < a.clauses.size(); ++k) {
+            const RuleClause& c = a.clauses[k];
+            std::vector<std::pair<int, double>> matches;  // (entry, score) of the pieces used
+            std::vector<std::vector<std::string>> movers;
+            if (!c.negated && !words[i][k].empty()) {
+                std::vector<std::pair<int, double>> found;
+                std::vector<size_t> idx;
+                while (next_piece < pieces.size() && pieces[next_piece].prompt == i &&
+                       pieces[next_piece].clause == k) {
+                    const Piece& p = pieces[next_piece];
+                    // Part words of this piece only: a piece's own mentions break near ties.
+                    RuleClause sub;
+                    sub.words = {words[i][k].begin() + p.begin, words[i][k].begin() + p.end};
+                    std::vector<std::string> mv;
+                    for (const auto& w : sub.words) {
+                        const auto it = m.lex.part_words.find(w);
+                        if (it == m.lex.part_words.end()) continue;
+                        const std::string cat =
+                            it->second.unsided_part.empty() ? it->second.part : it->second.unsided_part;
+                        if (std::find(c.movers.begin(), c.movers.end(), it->second.part) != c.movers.end())
+                            mv.push_back(it->second.part);
+                        else if (std::find(c.movers.begin(), c.movers.end(), cat) != c.movers.end())
+                            mv.push_back(cat);
+                    }
+                    found.push_back(m.Best(q.row(next_piece).transpose(), mv, options_.part_margin));
+                    idx.push_back(next_piece);
+                    ++next_piece;
+                }
+                const double t = options_.threshold;
+                // The whole clause's match must account for the parts the "with …" tail names ("leap with
+                // the arms up": the arms are not the jump's).
+                bool tail_unexplained = false;
+                if (found.size() == 3 && found[0].first >= 0) {
+                    const auto cats = m.Categories(m.entries[found[0].first]);
+                    for (size_t w = pieces[idx[2]].begin; w < pieces[idx[2]].end; ++w) {
+                        const auto it = m.lex.part_words.find(words[i][k][w]);
+                        if (it != m.lex.part_words.end() && !cats.count(it->second.part) &&
+                            std::find(c.movers.begin(), c.movers.end(), it->second.part) != c.movers.end())
+                            tail_unexplained = true;
+                    }
+                }
+                if (found.size() == 3 && found[1].second >= t && found[2].second >= t &&
+                    (tail_unexplained || (found[1].second + found[2].second) / 2 > found[0].second)) {
+                    matches = {found[1], found[2]};
+                    idx = {idx[1], idx[2]};
+                } else if (!found.empty() && found[0].second >= t) {
+                    matches = {found[0]};
+                    idx = {idx[0]};
+                }
+                for (size_t j = 0; j < matches.size(); ++j) {
+                    const Piece& p = pieces[idx[j]];
+                    RuleClause sub = c;
+                    sub.words = {words[i][k].begin() + p.begin, words[i][k].begin() + p.end};
+                    const Entry& e = m.entries[matches[j].first];
+                    const SideInfo si = Sides(sub);
+                    if (e.composition >= 0) {
+                        const auto& comp = m.inv.compositions[e.composition];
+                        const int prio = comp.part == "body" ? 1 : 2;
+                        std::vector<std::string> done;
+                        for (int part = 0; part < kNumParts; ++part) {
+                            if (comp.parts[part] == m.inv.rest[part]) continue;
+                            const std::string txt = m.inv.primitives[comp.parts[part]].phrasings.front();
+                            Add(&slots, part, prio, txt);
+                        }
+                        if (!comp.phrasings.empty()) summary.push_back(comp.phrasings.front());
+                        continue;
+                    }
+                    const auto& def = m.inv.primitives[e.primitive];
+                    std::vector<int> prims;
+                    if (Sided(def.part)) {
+                        if (e.both || (si.both && !e.other_first)) {
+                            prims = {e.primitive, def.mirror};
+                        } else {
+                            Side s = si.sides.empty() ? Side::kRight : si.sides.front();
+                            if (e.other_first) s = si.sides.empty() ? Side::kRight : Opposite(s);
+                            prims = {s == def.side ? e.primitive : def.mirror};
+                        }
+                    } else if (def.side != Side::kNone && !si.sides.empty() && si.sides.front() != def.side) {
+                        prims = {def.mirror};  // "look to the right": the mirrored direction
+                    } else {
+                        prims = {e.primitive};
+                    }
+                    for (int pi : prims) {
+                        const auto& prim = m.inv.primitives[pi];
+                        if (prim.rest || e.rest) {
+                            Add(&slots, prim.part, 3, kDoNothing);  // an explicit rest: stays still
+                        } else {
+                            Add(&slots, prim.part, 2, prim.phrasings.front());
+                            summary.push_back(prim.phrasings.front());
+                        }
+                    }
+                }
+            }
+            if (!matches.empty()) continue;
+            // No inventory match (or negated): what the rules gave this clause.
+            for (const auto& asg : c.assignments) {
+                const int p = PartIndex(asg.part);
+                if (p >= 0) Add(&slots, p, asg.priority, asg.text);
+            }
+        }
+        // Pieces of clauses skipped above (none expected) must not shift the next prompt's pieces.
+        while (next_piece < pieces.size() && pieces[next_piece].prompt == i) ++next_piece;
+
+        ParsedPrompt r = a.parsed;
+        r.backend = "meaning";
+        for (int p = 0; p < kNumParts; ++p) {
+            const Slot& s = slots[p];
+            if (s.texts.empty() || s.texts.front() == kDoNothing) {
+                r.part_texts[p] = kDoNothing;
+                continue;
+            }
+            r.part_texts[p] = s.texts.front();
+            for (size_t k = 1; k < s.texts.size(); ++k) r.part_texts[p] += " and " + s.texts[k];
+        }
+        // "a person both hands on …": when the generalised text does not go on with a verb, say what moves.
+        const std::vector<std::string> tw = SplitWords(r.text);
+        const bool verb_next = tw.size() > 2 && (m.lex.HeadsOf(tw[2]) || m.lex.auxiliaries.count(tw[2]) ||
+                                                 m.lex.negation_triggers.count(tw[2]));
+        if (!verb_next && !summary.empty()) {
+            std::string t = "a person";
+            for (size_t k = 0; k < summary.size(); ++k) {
+                auto w = SplitWords(summary[k]);
+                w[0] = ThirdPerson(w[0]);
+                if (const auto it = m.inv.verbs.find(SplitWords(summary[k])[0]); it != m.inv.verbs.end())
+                    w[0] = it->second[0];
+                t += (k == 0 ? " " : " and ") + JoinWords(w);
+            }
+            r.text = t;
+        }
+        out.push_back(std::move(r));
+    }
+    return out;
+}
+
+std::vector<CalibrationRow> MeaningCalibration(const Lexicon& lexicon, const MeaningOptions& options) {
+    MeaningParser parser(lexicon, options);
+    (void)parser;
+    const std::string actions = motion::ResolveActionInventoryPath(options.actions_path);
+    const std::string minilm = text::ResolveMiniLmDir(options.minilm_dir);
+    std::shared_ptr<const MeaningParser::Impl> impl;
+    {
+        std::lock_guard<std::mutex> lock(cache_mutex);
+        impl = cache[actions + "\n" + lexicon.source + "\n" + minilm].lock();
+    }
+    const auto& m = *impl;
+    // Positives: every train phrasing against the others (its own entry left out).
+    struct Sample {
+        double score;
+        bool right;  // the match names the right parts
+    };
+    std::vector<Sample> pos, neg;
+    for (int i = 0; i < static_cast<int>(m.entries.size()); ++i) {
+        const auto [best, score] = m.Best(m.emb.row(i).transpose(), {}, 0, i);
+        pos.push_back({score, m.Categories(m.entries[best]) == m.Categories(m.entries[i]) &&
+                                  m.entries[best].rest == m.entries[i].rest});
+    }
+    // Negatives: lexicon verbs whose default parts (as categories) no inventory entry moves the same way.
+    std::vector<std::string> texts;
+    std::vector<std::set<std::string>> want;
+    std::set<std::set<std::string>> inventory_sets;
+    for (const auto& e : m.entries) inventory_sets.insert(m.Categories(e));
+    for (const auto& [key, v] : lexicon.verbs) {
+        if (v.parts.empty()) continue;
+        std::set<std::string> cats;
+        for (const auto& [part, t] : v.parts) cats.insert(Category(PartIndex(part)));
+        if (inventory_sets.count(cats)) continue;
+        texts.push_back(m.Normalize(SplitWords(key)));
+        want.push_back(cats);
+    }
+    if (!texts.empty()) {
+        const Eigen::MatrixXf q = m.encoder->EncodeBatch(texts);
+        for (size_t i = 0; i < texts.size(); ++i) {
+            const auto [best, score] = m.Best(q.row(i).transpose(), {}, 0);
+            neg.push_back({score, m.Categories(m.entries[best]) == want[i]});
+        }
+    }
+    std::vector<CalibrationRow> rows;
+    for (int k = 30; k <= 90; ++k) {
+        CalibrationRow r;
+        r.threshold = k / 100.0;
+        r.positives = static_cast<int>(pos.size());
+        r.negatives = static_cast<int>(neg.size());
+        for (const auto& s : pos) r.positives_right += s.score >= r.threshold && s.right;
+        for (const auto& s : neg) r.negatives_right += s.score < r.threshold || s.right;
+        r.accuracy = double(r.positives_right + r.negatives_right) / std::max(1, r.positives + r.negatives);
+        rows.push_back(r);
+    }
+    return rows;
+}
+
+}  // namespace gh::parse

@@ -1,0 +1,137 @@
+// The meaning backend: the hand-written free-form prompts (tests/parse/freeform_prompts.json, written before
+// the matcher and sharing no sentence with data/motion/actions.json) scored for the set of moving parts, the
+// explicit-rest and side rules, the LLM inventory check, and the threshold sweep on the train phrasings.
+#include "parse/meaning_parser.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "io/error.h"
+#include "parse/rule_parser.h"
+#include "text/minilm.h"
+
+namespace gh::parse {
+namespace {
+
+using nlohmann::json;
+
+Lexicon TheLexicon() { return LoadLexicon(std::string(GH_DATA_DIR) + "/parse/lexicon.json"); }
+
+bool HaveWeights() {
+    try {
+        text::ResolveMiniLmDir("");
+        return true;
+    } catch (const Error&) {
+        return false;
+    }
+}
+
+const MeaningParser& Parser() {
+    static const MeaningParser parser(TheLexicon(), MeaningOptions{});
+    return parser;
+}
+
+std::set<std::string> Moving(const ParsedPrompt& p) {
+    std::set<std::string> s;
+    for (int i = 0; i < kNumParts; ++i) {
+        if (p.part_texts[i] != kDoNothing) s.insert(kPartNames[i]);
+    }
+    return s;
+}
+
+std::string Str(const std::set<std::string>& s) {
+    std::string out;
+    for (const auto& x : s) out += (out.empty() ? "" : " ") + x;
+    return "{" + out + "}";
+}
+
+json Table() {
+    std::ifstream in(std::string(GH_PARSE_TEST_DIR) + "/freeform_prompts.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return json::parse(ss.str());
+}
+
+TEST(MeaningParser, FreeFormPrompts) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    const json table = Table();
+    ASSERT_GE(table.size(), 40u);
+    std::vector<std::string> prompts;
+    for (const auto& row : table) prompts.push_back(row.at("prompt"));
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto got = Parser().ParseBatch(prompts);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const RuleParser rules(TheLexicon());
+    int right = 0, rules_right = 0;
+    for (size_t i = 0; i < table.size(); ++i) {
+        std::set<std::string> want;
+        for (const auto& m : table[i].at("moving")) want.insert(m.get<std::string>());
+        const bool ok = Moving(got[i]) == want;
+        right += ok;
+        rules_right += Moving(rules.Parse(prompts[i])) == want;
+        if (!ok)
+            std::cout << "miss: '" << prompts[i] << "' moving " << Str(Moving(got[i])) << ", expected "
+                      << Str(want) << "\n";
+        EXPECT_EQ(got[i].text.rfind("a person", 0), 0u) << got[i].text;
+    }
+    const double acc = double(right) / table.size(), rules_acc = double(rules_right) / table.size();
+    std::cout << "free-form moving-part sets: meaning " << right << "/" << table.size() << " (" << 100 * acc
+              << "%), rules " << rules_right << "/" << table.size() << " (" << 100 * rules_acc << "%); "
+              << secs << " s for " << table.size()
+              << " prompts (first call embeds the inventory: " << Parser().NumPhrasings() << " phrasings in "
+              << Parser().EmbedSeconds() << " s)\n";
+    EXPECT_GE(acc, 0.70);  // measured 76.9% (the rule parser: 50%); the goal is 95%
+}
+
+TEST(MeaningParser, ExplicitRestsSidesAndNegation) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    auto moving = [](const std::string& p) { return Str(Moving(Parser().Parse(p))); };
+    EXPECT_EQ(moving("a man bends his right knee with his arms at his sides"), "{right_leg}");
+    EXPECT_EQ(moving("stand still with the arms relaxed"), "{}");
+    EXPECT_EQ(moving("raise your left arm"), "{left_arm}");
+    EXPECT_EQ(moving("raise your right arm"), "{right_arm}");
+    EXPECT_EQ(moving("Spiderman puts both hands on his hips"), "{left_arm right_arm}");
+    EXPECT_EQ(moving("balance on the left leg"), "{right_leg}");
+    EXPECT_EQ(moving("jump without moving the arms"), "{left_leg right_leg}");
+    const ParsedPrompt p = Parser().Parse("Iron Man raises his left arm");
+    EXPECT_EQ(p.appearance, "Iron Man");
+    EXPECT_EQ(p.text, "a person raises the left arm");
+    EXPECT_EQ(p.part_texts[1], "raise the left arm");
+    EXPECT_EQ(p.backend, "meaning");
+    EXPECT_THROW(Parser().Parse("  "), InputError);
+}
+
+TEST(MeaningParser, LlmAnswersCheckedAgainstTheInventory) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    ParsedPrompt p;
+    p.part_texts = {"do nothing", "do nothing", "do nothing", "do nothing", "kick with the left leg",
+                    "do nothing"};
+    EXPECT_EQ(Parser().CheckPartTexts(p), "");
+    p.part_texts[0] = "the quarterly tax report";
+    const std::string why = Parser().CheckPartTexts(p);
+    EXPECT_NE(why.find("head 'the quarterly tax report' matches no action"), std::string::npos) << why;
+}
+
+TEST(MeaningParser, ThresholdSweepOnTrainPhrasings) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    const auto rows = MeaningCalibration(TheLexicon(), MeaningOptions{});
+    ASSERT_FALSE(rows.empty());
+    const CalibrationRow* best = &rows.front();
+    for (const auto& r : rows) {
+        if (r.accuracy > best->accuracy) best = &r;
+        std::cout << "threshold " << r.threshold << ": positives " << r.positives_right << "/" << r.positives
+                  << ", negatives " << r.negatives_right << "/" << r.negatives << ", " << r.accuracy << "\n";
+    }
+    std::cout << "best threshold " << best->threshold << " (" << best->accuracy << ")\n";
+    // The committed default is the sweep's best (a plateau: within 0.05 of it).
+    EXPECT_NEAR(best->threshold, kDefaultMeaningThreshold, 0.02);
+}
+
+}  // namespace
+}  // namespace gh::parse
