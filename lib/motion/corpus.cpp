@@ -213,7 +213,7 @@ void Report(const Corpus& c, const std::string& path, const std::string& parser)
     j["heldout_phrasings"] = AgreementJson(MeasureAgreement(c, split, kHeldoutPhrasing));
     j["heldout_combinations"] = AgreementJson(MeasureAgreement(c, split, kHeldoutCombination));
     const Agreement a = MeasureAgreement(c, split);
-    std::string line = "partparse (" + parser + ") agreement on " + std::string(j["split"]) + " (" + std::to_string(a.rows) +
+    std::string line = "partparse agreement (" + parser + ") on " + std::string(j["split"]) + " (" + std::to_string(a.rows) +
                        " rows), moving / exact text:";
     for (int p = 0; p < 6; ++p)
         line += std::string(" ") + body::kPartNames[p] + " " + Percent(a.moving[p]) + "/" + Percent(a.exact[p]);
