@@ -64,6 +64,9 @@ endif()
 # Project data (the free body model, lexicons) is found at run time through this folder unless overridden.
 set(GH_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data" CACHE PATH "Folder holding the project's data files")
 
+# Per-ISA kernel builds and the configure machine's ISA level (lib/simd, docs/simd.md).
+include(cmake/GhIsa.cmake)
+
 add_subdirectory(lib)
 add_subdirectory(tools)
 if(GH_BUILD_TESTS)

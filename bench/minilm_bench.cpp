@@ -69,7 +69,7 @@ void BM_MiniLmIsa(benchmark::State& state, const char* isa) {
     }
     gh::text::SetMiniLmIsa(before);
 }
-BENCHMARK_CAPTURE(BM_MiniLmIsa, generic, "generic")->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MiniLmIsa, baseline, "baseline")->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MiniLmIsa, avx2, "avx2")->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MiniLmIsa, avx512, "avx512")->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 

@@ -1,4 +1,5 @@
 # One library, one static target per module. Modules see each other as "module/header.h".
+add_subdirectory(simd)
 add_subdirectory(io)
 add_subdirectory(cli)
 add_subdirectory(body)

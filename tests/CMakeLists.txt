@@ -2,6 +2,7 @@
 #   gh_add_gtest(NAME SOURCES... LIBS ...)  a GoogleTest binary, discovered test by test
 #   GH_TEST_DATA                            tests/data (committed fixtures and golden files)
 #   GH_PYTHON                               the test env's interpreter (make deps: .venv) for independent readers
+#   gh_add_isa_test(TARGET)                 TARGET again under each other vector ISA level (below)
 include(GoogleTest)
 set(GH_TEST_DATA "${CMAKE_CURRENT_SOURCE_DIR}/data")
 set(GH_PYTHON "${PROJECT_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH "Python with numpy and plyfile")
@@ -14,6 +15,34 @@ function(gh_add_gtest name)
     GH_TEST_DATA="${GH_TEST_DATA}" GH_DATA_DIR="${GH_DATA_DIR}" GH_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}")
 endfunction()
+
+# The kernels of splat, eval and text run at one ISA level per process (lib/simd, GH_ISA). The discovered
+# tests run at the best level of the machine (GH_CPU_ISA, cmake/GhIsa.cmake); gh_add_isa_test registers the
+# whole binary once more per other level in GH_TEST_ISAS, as `<TARGET>_<level>` with GH_ISA=<level>. By default
+# GH_TEST_ISAS holds the levels this machine runs (baseline alone when cross-compiling, so a cross build
+# runs each binary once); a level the CPU lacks may be listed on purpose (a CI runner expected to have AVX-512):
+# its variants then fail loudly (simd::ActiveIsa throws) instead of silently running another level.
+list(FIND GH_ISA_LEVELS "${GH_CPU_ISA}" _gh_cpu_level)
+list(SUBLIST GH_ISA_LEVELS 0 ${_gh_cpu_level} _gh_below)
+list(APPEND _gh_below ${GH_CPU_ISA})
+set(GH_TEST_ISAS "${_gh_below}" CACHE STRING "ISA levels the kernel tests run at (GH_ISA=<level> variants)")
+message(STATUS "Kernel tests run at: ${GH_TEST_ISAS} (discovered tests: ${GH_CPU_ISA})")
+function(gh_add_isa_test target)
+  foreach(isa ${GH_TEST_ISAS})
+    if(isa STREQUAL GH_CPU_ISA)
+      continue()  # the discovered tests run it
+    endif()
+    add_test(NAME ${target}_${isa} COMMAND ${target})
+    set_tests_properties(${target}_${isa} PROPERTIES ENVIRONMENT "GH_ISA=${isa};GH_DATA_DIR=${GH_DATA_DIR}")
+  endforeach()
+endfunction()
+# The AVX objects keep every inline function they emit in their own namespace (cmake/CheckIsaObjects.cmake).
+if(GH_ISA_X86)
+  add_test(NAME simd_isa_objects_keep_to_their_namespace
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+            "-DARCHIVES=$<TARGET_FILE:gh_splat>|$<TARGET_FILE:gh_eval>|$<TARGET_FILE:gh_text>"
+            -P ${PROJECT_SOURCE_DIR}/cmake/CheckIsaObjects.cmake)
+endif()
 
 add_subdirectory(io)
 add_subdirectory(body)

@@ -1,8 +1,5 @@
 add_library(gh_eval STATIC
   fid.cpp
-  fid_kernels_generic.cpp
-  fid_kernels_avx2.cpp
-  fid_kernels_avx512.cpp
   features.cpp
   t2m.cpp
   clip.cpp
@@ -10,11 +7,9 @@ add_library(gh_eval STATIC
   report.cpp
   evalfid.cpp
 )
-# The FID kernels are built once per ISA and picked at run time (see fid_kernels.h); only these two files get
-# the vector flags, so no other object's Eigen layout changes.
-set_source_files_properties(fid_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-Wno-psabi")
-set_source_files_properties(fid_kernels_avx512.cpp PROPERTIES
-  COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx2;-mfma;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
+# The FID kernels are built once per ISA level and picked at run time (fid_kernels.h, cmake/GhIsa.cmake); only
+# their vector builds get the vector flags, so no other object's Eigen layout changes.
+gh_isa_sources(gh_eval BASELINE fid_kernels_baseline.cpp AVX2 fid_kernels_avx2.cpp AVX512 fid_kernels_avx512.cpp)
 target_include_directories(gh_eval PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(gh_eval PUBLIC gh_body gh_io Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE gh_log TBB::tbb ZLIB::ZLIB opencv_core opencv_imgproc)
+  PRIVATE gh_log gh_simd TBB::tbb ZLIB::ZLIB opencv_core opencv_imgproc)

@@ -1,5 +1,5 @@
-// The FID's dense kernels behind raw pointers, compiled three times (generic, AVX2+FMA, AVX-512) and chosen
-// at run time. Why: Eigen without -mavx2 runs SSE2 code (4× fewer flops per cycle), and a global -march would
+// The FID's dense kernels behind raw pointers, compiled once per ISA level (baseline, and on x86-64 AVX2+FMA
+// and AVX-512; cmake/GhIsa.cmake) and chosen at run time by simd::ActiveIsa(). Why: Eigen without -mavx2 runs SSE2 code (4× fewer flops per cycle), and a global -march would
 // change Eigen's struct layouts between libraries (see lib/splat/CMakeLists.txt). Each vector ISA's
 // translation unit renames Eigen's namespace, so its instantiations are symbols of its own and never replace
 // the generic ones at link time; no Eigen object crosses this interface. All matrices are column-major.
@@ -56,10 +56,12 @@ struct Table {
     void (*semidefinite_factor)(const double* a, int64_t d, double* b, double* min_pivot, double* max_pivot);
 };
 
-const Table& Generic();
+const Table& Baseline();
+#if defined(__x86_64__)
 const Table& Avx2();    // only call where the CPU has AVX2 and FMA
-const Table& Avx512();  // only call where the CPU has AVX-512F
-// The fastest table this CPU runs (GH_FID_ISA=generic|avx2|avx512 overrides, for tests and benchmarks).
+const Table& Avx512();  // only call where the CPU has AVX-512
+#endif
+// The table of the library's ISA level, simd::ActiveIsa(): the best this CPU runs, or $GH_ISA.
 const Table& Best();
 
 }  // namespace gh::eval::kernels

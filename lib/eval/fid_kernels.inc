@@ -1,4 +1,4 @@
-// One ISA's FID kernels; included by fid_kernels_{generic,avx2,avx512}.cpp with GH_FID_TABLE set and, for the
+// One ISA's FID kernels; included by fid_kernels_{baseline,avx2,avx512}.cpp with GH_FID_TABLE set and, for the
 // vector ISAs, GH_FID_EIGEN_NS: Eigen's namespace is renamed for the whole translation unit, so every Eigen
 // template and inline function it instantiates is a symbol of its own. (Otherwise the linker would keep one
 // copy of each inline Eigen function for the whole program — SSE2 code here, or AVX code in the other
@@ -14,7 +14,9 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
-#include <immintrin.h>
+#if defined(__AVX2__)
+#include <immintrin.h>  // broadcasts and FMAs of the x86 vector builds; the baseline is portable
+#endif
 
 #include <algorithm>
 

@@ -8,8 +8,9 @@ add_library(gh_splat STATIC
   gsrender.cpp
 )
 target_include_directories(gh_splat PUBLIC ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(gh_splat PUBLIC gh_io Eigen3::Eigen PRIVATE TBB::tbb nlohmann_json::nlohmann_json gh_log)
-# The tile kernels use vector extensions: an SSE2 build plus an AVX2/FMA clone chosen at run time (see
-# rasterize.cpp: a global -march would change Eigen's struct layouts between libraries). -Wno-psabi silences
-# GCC's note about 32-byte vector arguments in the clone.
-target_compile_options(gh_splat PRIVATE -Wno-psabi)
+target_link_libraries(gh_splat PUBLIC gh_io Eigen3::Eigen PRIVATE TBB::tbb nlohmann_json::nlohmann_json gh_log
+  gh_simd)
+# The float tile and projection kernels (kernels.inc, vector extensions), one translation unit per ISA level,
+# chosen at run time by simd::ActiveIsa() (cmake/GhIsa.cmake; the AVX-512 build has the tile kernels only).
+gh_isa_sources(gh_splat BASELINE kernels_baseline.cpp AVX2 kernels_avx2.cpp AVX512 kernels_avx512.cpp
+  OPTIONS -Wno-psabi)

@@ -1,8 +1,7 @@
 // Vector lane types for the lane-generic preprocessing (project_lanes.inc): F = GH_LANES floats, D = the same
 // bytes of doubles (GH_LANES/2), M/MD = their masks, with the helper names of lanes.h. Included inside an ISA
-// namespace (SSE2 baseline, or under an AVX2 / AVX-512 `#pragma GCC target`), so every function here is
-// compiled for that ISA; the tile kernels include it too, for lanes::ExpClamped. GCC/Clang vector extensions
-// only; the x86 builtins are limited to sqrt.
+// namespace by kernels.inc, whose translation unit is compiled for that ISA (baseline, AVX2 or AVX-512 flags);
+// the tile kernels use it too, for lanes::ExpClamped. GCC/Clang vector extensions only, except sqrt (below).
 // NOLINT(build/header_guard): meant for multiple inclusion.
 
 namespace lanes {
@@ -97,11 +96,16 @@ inline F Min(F a, F b) { return F(a.v < b.v ? a.v : b.v); }
 inline F Max(F a, F b) { return F(a.v > b.v ? a.v : b.v); }
 inline D Min(D a, D b) { return D(a.v < b.v ? a.v : b.v); }
 
+// Square roots: GCC has no element-wise sqrt for generic vectors (clang's __builtin_elementwise_sqrt), and a
+// lane loop of std::sqrt keeps its errno branch per lane; so sqrtps/sqrtpd on x86-64, fsqrt (v) on aarch64,
+// the lane loop elsewhere. All are the correctly rounded IEEE square root.
 inline F Sqrt(F x) {
 #if defined(__x86_64__) && GH_LANES == 8
     return F(__builtin_ia32_sqrtps256(x.v));
 #elif defined(__x86_64__) && GH_LANES == 4
     return F(__builtin_ia32_sqrtps(x.v));
+#elif defined(__aarch64__) && GH_LANES == 4
+    return F((lanes::VF)vsqrtq_f32((float32x4_t)x.v));
 #else
     F r;
     for (int l = 0; l < kLaneCount; ++l) r.v[l] = std::sqrt(x.v[l]);
@@ -113,6 +117,8 @@ inline D Sqrt(D x) {
     return D(__builtin_ia32_sqrtpd256(x.v));
 #elif defined(__x86_64__) && GH_LANES == 4
     return D(__builtin_ia32_sqrtpd(x.v));
+#elif defined(__aarch64__) && GH_LANES == 4
+    return D((lanes::VD)vsqrtq_f64((float64x2_t)x.v));
 #else
     D r;
     for (int l = 0; l < kLaneCount / 2; ++l) r.v[l] = std::sqrt(x.v[l]);

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <limits>
 
+#include "simd/isa.h"
 #include "splat/lanes.h"
 #include "splat/rasterize_internal.h"
 #include "splat/sh.h"
@@ -38,9 +39,9 @@ CameraS<S> ConvertCamera(const Camera& camera) {
     return cam;
 }
 
-// One source for the math (project_lanes.inc), instantiated three ways: scalar lanes (double for the
-// finite-difference tests, float where there is no SIMD), 4-wide SSE2 and 8-wide AVX2/FMA float vectors
-// chosen at run time, as the tile kernels are.
+// One source for the math (project_lanes.inc), instantiated for scalar lanes here (double for the
+// finite-difference tests) and for float vectors once per ISA level by kernels.inc (4-wide baseline, 8-wide
+// AVX2/FMA), chosen at run time as the tile kernels are.
 namespace scalar {
 constexpr int kLaneCount = 1;
 #include "splat/sh_basis.inc"
@@ -57,42 +58,6 @@ void TightBoxLanes(L a, L b, L c, L r2, L radius, L* r2m, L* half_x, L* half_y) 
 #include "splat/project_lanes.inc"
 }  // namespace scalar
 
-// The vector lane types' TightBoxLanes: the tight box in double lanes, the float vector's two halves in turn.
-#define GH_LANE_KERNELS                                                                                    \
-    inline void TightBoxLanes(F a, F b, F c, F r2, F radius, F* r2m, F* half_x, F* half_y) {              \
-        D m[2], hx[2], hy[2];                                                                              \
-        TightHalfWidths<D>(LowD(a), LowD(b), LowD(c), LowD(r2), LowD(radius), &m[0], &hx[0], &hy[0]);      \
-        TightHalfWidths<D>(HighD(a), HighD(b), HighD(c), HighD(r2), HighD(radius), &m[1], &hx[1], &hy[1]); \
-        *r2m = JoinF(m[0], m[1]);                                                                          \
-        *half_x = JoinF(hx[0], hx[1]);                                                                     \
-        *half_y = JoinF(hy[0], hy[1]);                                                                     \
-    }
-
-// 4-wide baseline: SSE2 on x86-64 (the vector extensions map to NEON on other targets).
-namespace sse {
-#define GH_LANES 4
-#include "splat/lanes_vec.inc"
-#include "splat/sh_basis.inc"
-#include "splat/project_lanes.inc"
-GH_LANE_KERNELS
-#undef GH_LANES
-}  // namespace sse
-
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define GH_PROJECT_HAVE_AVX2 1
-#pragma GCC push_options
-#pragma GCC target("avx2,fma")
-namespace avx2 {
-#define GH_LANES 8
-#include "splat/lanes_vec.inc"
-#include "splat/sh_basis.inc"
-#include "splat/project_lanes.inc"
-GH_LANE_KERNELS
-#undef GH_LANES
-}  // namespace avx2
-#pragma GCC pop_options
-#endif
-
 namespace {
 
 // Gaussians per parallel task: whole vectors, so no task ends in a padded one.
@@ -101,35 +66,42 @@ constexpr int64_t kGrain = 1024;
 template <typename S>
 struct Kernels;
 
+ProjectOptions ProjectOptionsOf(const RenderOptions& o) { return ProjectOptions{o.near_plane, o.antialiased}; }
+
 template <>
 struct Kernels<double> {
     static void Preprocess(const GaussiansT<double>& g, const CameraS<double>& cam, const RenderOptions& o,
                            int degree, int64_t b, int64_t e, StateT<double>* st) {
-        scalar::PreprocessLanes<double, double>(g, cam, o, degree, b, e, st);
+        scalar::PreprocessLanes<double, double>(g, cam, ProjectOptionsOf(o), degree, b, e, st);
     }
     static void Backward(const GaussiansT<double>& g, const CameraS<double>& cam, const RenderOptions& o,
                          const StateT<double>& st, const double* rg, const uint8_t* has, int64_t b, int64_t e,
                          GradsT<double>* gr) {
-        scalar::BackwardIndices<double, double>(g, cam, o, st, rg, has, b, e, gr);
+        scalar::BackwardIndices<double, double>(g, cam, ProjectOptionsOf(o), st, rg, has, b, e, gr);
     }
 };
 
+// Float: the vector kernels of the library's ISA level (AVX-512 runs the 8-wide AVX2 projection).
 template <>
 struct Kernels<float> {
     static void Preprocess(const GaussiansT<float>& g, const CameraS<float>& cam, const RenderOptions& o,
                            int degree, int64_t b, int64_t e, StateT<float>* st) {
-#ifdef GH_PROJECT_HAVE_AVX2
-        if (UseAvx2()) return avx2::PreprocessLanes<avx2::F, float>(g, cam, o, degree, b, e, st);
+#if defined(__x86_64__)
+        if (simd::ActiveIsa() != simd::Isa::kBaseline) {
+            return avx2::PreprocessRangeF(g, cam, ProjectOptionsOf(o), degree, b, e, st);
+        }
 #endif
-        sse::PreprocessLanes<sse::F, float>(g, cam, o, degree, b, e, st);
+        baseline::PreprocessRangeF(g, cam, ProjectOptionsOf(o), degree, b, e, st);
     }
     static void Backward(const GaussiansT<float>& g, const CameraS<float>& cam, const RenderOptions& o,
                          const StateT<float>& st, const float* rg, const uint8_t* has, int64_t b, int64_t e,
                          GradsT<float>* gr) {
-#ifdef GH_PROJECT_HAVE_AVX2
-        if (UseAvx2()) return avx2::BackwardIndices<avx2::F, float>(g, cam, o, st, rg, has, b, e, gr);
+#if defined(__x86_64__)
+        if (simd::ActiveIsa() != simd::Isa::kBaseline) {
+            return avx2::BackwardRangeF(g, cam, ProjectOptionsOf(o), st, rg, has, b, e, gr);
+        }
 #endif
-        sse::BackwardIndices<sse::F, float>(g, cam, o, st, rg, has, b, e, gr);
+        baseline::BackwardRangeF(g, cam, ProjectOptionsOf(o), st, rg, has, b, e, gr);
     }
 };
 

@@ -1,7 +1,7 @@
 // One source for every Gaussian's preprocessing and its transpose, generic over the lane type: L = double or
 // float (one Gaussian at a time) or the vector lane type F of lanes_vec.inc (4 or 8 Gaussians at a time, SoA).
-// Masks are decltype(L < L): bool or M. Included by project.cpp inside the namespace (and ISA target region)
-// that instantiates it, after sh_basis.inc and the lane helpers.
+// Masks are decltype(L < L): bool or M. Included inside the namespace that instantiates it, after sh_basis.inc
+// and the lane helpers: by project.cpp for the scalar lanes, by kernels.inc for each ISA's vectors.
 // NOLINT(build/header_guard): meant for multiple inclusion.
 
 template <typename L>
@@ -336,7 +336,7 @@ void GatherLanes(const GaussiansT<S>& g, const int64_t* idx, int degree, LaneGau
 
 // Projects Gaussians [begin, end) into st->status and st->splats.
 template <typename L, typename S>
-void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options, int degree,
+void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const ProjectOptions& options, int degree,
                      int64_t begin, int64_t end, StateT<S>* st) {
     const S near_plane = static_cast<S>(options.near_plane);
     for (int64_t i0 = begin; i0 < end; i0 += kLaneCount) {
@@ -388,7 +388,7 @@ void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const Render
 // sequential; only the sums are reached through st.rank (one 40-byte record per Gaussian). Gaussians whose
 // parameters no longer project as visible (changed since the forward pass) get nothing.
 template <typename L, typename S>
-void BackwardIndices(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
+void BackwardIndices(const GaussiansT<S>& g, const CameraS<S>& cam, const ProjectOptions& options,
                      const StateT<S>& st, const S* rank_grads, const uint8_t* rank_has, int64_t begin, int64_t end,
                      GradsT<S>* grads) {
     const int degree = st.sh_degree;

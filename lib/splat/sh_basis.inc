@@ -1,6 +1,6 @@
 // Real SH basis up to degree 3 (3DGS constants), its gradient, evaluation and VJP as lane-generic templates:
 // sh.cpp instantiates them for float and double, the preprocessing kernels for their vector lane types.
-// Included inside the namespace (and ISA target region) that instantiates them.
+// Included inside the namespace that instantiates them (sh.cpp; kernels.inc once per ISA build).
 // NOLINT(build/header_guard): meant for multiple inclusion.
 
 namespace sh_detail {

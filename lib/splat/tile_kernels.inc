@@ -1,8 +1,8 @@
-// Float tile kernels on GCC/Clang vector extensions, GH_LANES floats per vector (included by tiles.cpp three
-// times: 4 lanes for baseline SSE2, 8 inside `#pragma GCC target("avx2,fma")`, 16 under an AVX-512 target,
-// picked at run time). Same arithmetic as the generic scalar loops in tiles.cpp (the double instantiation).
+// Float tile kernels on GCC/Clang vector extensions, GH_LANES floats per vector (included by kernels.inc once
+// per ISA level: 4 lanes in the baseline build, 8 in the AVX2 one, 16 in the AVX-512 one; picked at run time by
+// tiles.cpp). Same arithmetic as the generic scalar loops in tiles.cpp (the double instantiation).
 //
-// A vector covers a block of 4×(GH_LANES/4) pixels (4×1 SSE2, 4×2 AVX2, 4×4 AVX-512): body Gaussians are
+// A vector covers a block of 4×(GH_LANES/4) pixels (4×1 baseline, 4×2 AVX2, 4×4 AVX-512): body Gaussians are
 // small (a (tile, Gaussian) pair covers ≈ 17 pixels at 100 K @ 512²), and square-ish blocks waste fewer lanes
 // on them than rows of GH_LANES pixels (lane occupancy in docs/splat.md).
 // NOLINT(build/header_guard): meant for multiple inclusion.
@@ -17,7 +17,10 @@ inline V8 Keep(V8 x, I8 m) { return (V8)((I8)x & m); }
 inline I8 Splat8i(int32_t x) { return I8{} + x; }
 
 // x < y ? x : y and x > y ? x : y as single min/max instructions on x86 (the same result for every input,
-// NaN included: minps/maxps return the second operand unless the comparison holds).
+// NaN included: minps/maxps return the second operand unless the comparison holds). The plain selects are the
+// portable form (a compare and a bit select on NEON); on x86 GCC turns them into minps/maxps only where the
+// operands are not constants (objdump of the AVX-512 build: vcmpltps + vblendmps in ExpNonPositive8), hence
+// the builtins there.
 #if defined(__x86_64__) && GH_LANES == 16
 // (all 16 lanes, the current rounding mode: _mm512_min_ps without its undefined pass-through operand)
 inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps512_mask(x, y, x, 0xffff, 4); }
@@ -25,7 +28,7 @@ inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps512_mask(x, y, x, 0xffff
 #elif defined(__x86_64__) && GH_LANES == 8
 inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps256(x, y); }
 inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps256(x, y); }
-#elif defined(__x86_64__)
+#elif defined(__x86_64__) && GH_LANES == 4
 inline V8 Min8(V8 x, V8 y) { return __builtin_ia32_minps(x, y); }
 inline V8 Max8(V8 x, V8 y) { return __builtin_ia32_maxps(x, y); }
 #else

@@ -1,5 +1,6 @@
 // Tile loops: front-to-back compositing (3DGS Eq. 3) and the back-to-front per-pair partial derivatives. The
-// scalar templates serve the double instantiation; float runs the vector kernels of tile_kernels.inc.
+// scalar templates serve the double instantiation; float runs the vector kernels of tile_kernels.inc
+// (built per ISA level by kernels.inc).
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -10,6 +11,7 @@
 #include <limits>
 
 #include "splat/rasterize_internal.h"
+#include "simd/isa.h"
 #include "splat/sh.h"
 
 namespace gh::splat::internal {
@@ -221,86 +223,29 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
     }
 }
 
-namespace sse {
-#define GH_LANES 4
-#include "splat/lanes_vec.inc"
-#include "splat/tile_kernels.inc"
-#undef GH_LANES
-}  // namespace sse
-
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define GH_SPLAT_HAVE_AVX2 1
-#pragma GCC push_options
-#pragma GCC target("avx2,fma")
-namespace avx2 {
-#define GH_LANES 8
-#include "splat/lanes_vec.inc"
-#include "splat/tile_kernels.inc"
-#undef GH_LANES
-}  // namespace avx2
-#pragma GCC pop_options
-#endif
-
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define GH_SPLAT_HAVE_AVX512 1
-#pragma GCC push_options
-#pragma GCC target("avx512f,avx512dq,avx512vl,avx2,fma")
-namespace avx512 {
-#define GH_LANES 16
-#include "splat/lanes_vec.inc"
-#include "splat/tile_kernels.inc"
-#undef GH_LANES
-}  // namespace avx512
-#pragma GCC pop_options
-#endif
-
-// AVX2 kernels when the CPU has them. The build has no -march flag: fixed-size Eigen members change alignment
-// (and so struct layout) with AVX, so only these Eigen-free functions are compiled for it.
-bool UseAvx2() {
-#ifdef GH_SPLAT_HAVE_AVX2
-    // GH_SPLAT_NO_AVX2=1 forces the SSE2 kernels (tests run both).
-    static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-                            std::getenv("GH_SPLAT_NO_AVX2") == nullptr;
-    return has;
-#else
-    return false;
-#endif
-}
-
-// The 16-lane (4×4-block) tile kernels where AVX-512 is there; GH_SPLAT_NO_AVX512=1 (or GH_SPLAT_NO_AVX2=1)
-// falls back. The projection stays on 8 lanes (UseAvx2): its share is small and its helpers are 8-wide.
-bool UseAvx512() {
-#ifdef GH_SPLAT_HAVE_AVX512
-    static const bool has = UseAvx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-                            __builtin_cpu_supports("avx512vl") && std::getenv("GH_SPLAT_NO_AVX512") == nullptr;
-    return has;
-#else
-    return false;
-#endif
-}
-
+// Float tiles run the vector kernels of the library's ISA level (kernels.inc; the level is read once).
 template <>
 void ForwardTile<float>(int tile, const float background[3], bool write_state, StateT<float>* st,
                         ImagesT<float>* out) {
-#ifdef GH_SPLAT_HAVE_AVX512
-    if (UseAvx512()) return avx512::ForwardTileF(tile, background, write_state, st, out);
+    switch (simd::ActiveIsa()) {
+#if defined(__x86_64__)
+        case simd::Isa::kAvx512: return avx512::ForwardTileF(tile, background, write_state, st, out);
+        case simd::Isa::kAvx2: return avx2::ForwardTileF(tile, background, write_state, st, out);
 #endif
-#ifdef GH_SPLAT_HAVE_AVX2
-    if (UseAvx2()) return avx2::ForwardTileF(tile, background, write_state, st, out);
-#endif
-    sse::ForwardTileF(tile, background, write_state, st, out);
+        default: return baseline::ForwardTileF(tile, background, write_state, st, out);
+    }
 }
 
 template <>
 void BackwardTile<float>(int tile, const float background[3], const StateT<float>& st,
                          const GradImagesT<float>& grad_out, float* pair_grads) {
-#ifdef GH_SPLAT_HAVE_AVX512
-    if (UseAvx512()) return avx512::BackwardTileF(tile, background, st, grad_out, pair_grads);
+    switch (simd::ActiveIsa()) {
+#if defined(__x86_64__)
+        case simd::Isa::kAvx512: return avx512::BackwardTileF(tile, background, st, grad_out, pair_grads);
+        case simd::Isa::kAvx2: return avx2::BackwardTileF(tile, background, st, grad_out, pair_grads);
 #endif
-#ifdef GH_SPLAT_HAVE_AVX2
-    if (UseAvx2()) return avx2::BackwardTileF(tile, background, st, grad_out, pair_grads);
-#endif
-    sse::BackwardTileF(tile, background, st, grad_out, pair_grads);
+        default: return baseline::BackwardTileF(tile, background, st, grad_out, pair_grads);
+    }
 }
 
 template void ForwardTile<double>(int, const double[3], bool, StateT<double>*, ImagesT<double>*);

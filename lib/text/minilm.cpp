@@ -9,6 +9,7 @@
 
 #include "io/data_path.h"
 #include "io/error.h"
+#include "simd/isa.h"
 #include "text/minilm_kernels.h"
 #include "text/safetensors.h"
 
@@ -27,21 +28,8 @@ Eigen::RowVectorXf ToRow(const std::vector<float>& v) {
 // The kernels SetMiniLmIsa chose, or null until the first use picks the default.
 std::atomic<const kernels::Table*> g_kernels{nullptr};
 
-const kernels::Table& DefaultKernels() {
-    const char* cap = std::getenv("GH_MINILM_ISA");
-    const std::string order[] = {"avx512", "avx2", "generic"};
-    size_t first = 0;
-    if (cap && *cap) {
-        while (first < 3 && order[first] != cap) ++first;
-        if (first == 3) {
-            throw Error(std::string("GH_MINILM_ISA=") + cap + ": expected generic, avx2 or avx512");
-        }
-    }
-    for (size_t i = first; i < 3; ++i) {
-        if (const kernels::Table* t = kernels::Find(order[i].c_str())) return *t;
-    }
-    return kernels::Generic();
-}
+// The build of the library's ISA level (simd::ActiveIsa(): the CPU's best, or $GH_ISA).
+const kernels::Table& DefaultKernels() { return *kernels::Find(simd::IsaName(simd::ActiveIsa())); }
 
 const kernels::Table& Kernels() {
     const kernels::Table* t = g_kernels.load(std::memory_order_acquire);
@@ -83,9 +71,11 @@ std::string MiniLmIsa() { return Kernels().isa; }
 void SetMiniLmIsa(const std::string& isa) {
     const kernels::Table* t = kernels::Find(isa.c_str());
     if (!t) {
-        const bool known = isa == "generic" || isa == "avx2" || isa == "avx512";
+        simd::Isa level;
+        const bool known = isa == "generic" || simd::ParseIsa(isa, &level);
         throw Error("MiniLM: ISA '" + isa + "' " +
-                    (known ? "is not supported by this CPU" : "unknown, expected generic, avx2 or avx512"));
+                    (known ? std::string("is above this process's level, ") + simd::IsaName(simd::ActiveIsa())
+                           : std::string("unknown, expected baseline, avx2 or avx512")));
     }
     g_kernels.store(t, std::memory_order_release);
 }

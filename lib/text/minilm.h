@@ -29,13 +29,12 @@ namespace gh::text {
 std::string ResolveMiniLmDir(const std::string& explicit_dir);
 
 // The instruction set the encoder's kernels run with, process-wide: "avx512", "avx2" (with FMA) or
-// "generic" (the project's default flags: SSE2 on x86-64). Default: the best this CPU runs, capped by
-// $GH_MINILM_ISA=generic|avx2|avx512 when set (a cap above what the CPU has changes nothing; the tests run
-// the baseline this way). Results agree across ISAs to float rounding (~1e-6), not bit for bit. Throws Error
-// for any other value of $GH_MINILM_ISA.
+// "baseline" (the project's default flags: SSE2 on x86-64, NEON on aarch64). Default: the library's level,
+// simd::ActiveIsa() (the best this CPU runs, or $GH_ISA=baseline|avx2|avx512; lib/simd/isa.h). Results agree
+// across ISAs to float rounding (~1e-6), not bit for bit. Throws Error for a bad $GH_ISA.
 std::string MiniLmIsa();
-// Switches the kernels for every encoder (benchmarks, tests). Throws Error for an unknown name or an ISA this
-// CPU lacks.
+// Switches the kernels for every encoder (benchmarks, tests): "baseline" ("generic", its old name), "avx2" or
+// "avx512". Throws Error for an unknown name or a level above simd::ActiveIsa().
 void SetMiniLmIsa(const std::string& isa);
 
 class MiniLmEncoder {

@@ -1,5 +1,5 @@
 // The MiniLM encoder's dense work (one BERT layer, LayerNorm, GELU) behind raw float pointers, compiled once
-// per vector ISA (generic, AVX2+FMA, AVX-512) and chosen at run time. Why: Eigen without -mavx2 runs SSE2
+// per ISA level (baseline, and on x86-64 AVX2+FMA and AVX-512; cmake/GhIsa.cmake) and chosen at run time. Why: Eigen without -mavx2 runs SSE2
 // code, 4× fewer flops per cycle than AVX2+FMA, and a per-library -march would change Eigen's struct layouts
 // between the project's libraries (docs/splat.md). Each vector ISA's translation unit renames Eigen's
 // namespace, so its instantiations never replace the generic ones at link time; no Eigen object crosses this
@@ -51,10 +51,13 @@ struct Table {
     void (*gelu)(float* x, int64_t n);
 };
 
-const Table& Generic();
+const Table& Baseline();
+#if defined(__x86_64__)
 const Table& Avx2();    // only call where the CPU has AVX2 and FMA
-const Table& Avx512();  // only call where the CPU has AVX-512F
-// The table for "generic", "avx2" or "avx512" when this CPU runs it; nullptr otherwise (unknown name too).
+const Table& Avx512();  // only call where the CPU has AVX-512
+#endif
+// The table for "baseline" (or its old name "generic"), "avx2" or "avx512" when the library may run it
+// (simd::Allowed: at most the CPU's level, or $GH_ISA's); nullptr otherwise (unknown name too).
 // MiniLmIsa() / SetMiniLmIsa() (text/minilm.h) choose among them.
 const Table* Find(const char* isa);
 

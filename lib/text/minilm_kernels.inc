@@ -1,4 +1,4 @@
-// One ISA's MiniLM kernels; included by minilm_kernels_{generic,avx2,avx512}.cpp with GH_MINILM_TABLE and
+// One ISA's MiniLM kernels; included by minilm_kernels_{baseline,avx2,avx512}.cpp with GH_MINILM_TABLE and
 // GH_MINILM_ISA_NAME set and, for the vector ISAs, GH_MINILM_EIGEN_NS: Eigen's namespace is renamed for the
 // whole translation unit, so every Eigen template and inline function it instantiates is a symbol of its own
 // (otherwise the linker would keep one copy of each for the whole program — SSE2 code here, or AVX code in
@@ -14,7 +14,9 @@
 #include <cstdint>
 #include <cstring>
 
-#include <immintrin.h>
+#if defined(__SSE2__)
+#include <immintrin.h>  // x86 broadcasts, loads and stores (below); other targets use portable code
+#endif
 
 #include "text/minilm_kernels.h"
 
@@ -27,7 +29,7 @@ using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::Ro
 constexpr float kLayerNormEps = 1e-12f;
 
 // The element-wise maths (exp, GELU) on GCC vectors as wide as the ISA's registers; the compiler emits SSE2,
-// AVX2 or AVX-512 instructions for the same source.
+// AVX2, AVX-512 or NEON instructions for the same source.
 #if defined(__AVX512F__)
 constexpr int kLanes = 16;
 #elif defined(__AVX__)
@@ -38,15 +40,20 @@ constexpr int kLanes = 4;
 typedef float VF __attribute__((vector_size(kLanes * 4)));
 typedef int32_t VI __attribute__((vector_size(kLanes * 4)));
 
-// Broadcasts through the ISA's intrinsic: GCC's code for a generic vector splat (VF{} + s, or lane by lane)
-// is a scalar add or a chain of inserts, which the micro-kernel cannot afford.
+// Broadcasts through the x86 ISA's intrinsic: GCC's code for a generic vector splat (VF{} + s, or lane by
+// lane) is a scalar add or a chain of inserts there, which the micro-kernel cannot afford. Elsewhere (NEON)
+// the lane-by-lane fill compiles to one dup / ld1r.
 inline VF Broadcast(float s) {
 #if defined(__AVX512F__)
     return _mm512_set1_ps(s);
 #elif defined(__AVX__)
     return _mm256_set1_ps(s);
-#else
+#elif defined(__SSE2__)
     return _mm_set1_ps(s);
+#else
+    VF v;
+    for (int l = 0; l < kLanes; ++l) v[l] = s;
+    return v;
 #endif
 }
 inline VF BroadcastFrom(const float* p) {
@@ -54,19 +61,25 @@ inline VF BroadcastFrom(const float* p) {
     return _mm512_set1_ps(*p);
 #elif defined(__AVX__)
     return _mm256_broadcast_ss(p);
-#else
+#elif defined(__SSE2__)
     return _mm_load1_ps(p);
+#else
+    return Broadcast(*p);
 #endif
 }
-// Unaligned loads and stores through the float intrinsics (a memcpy into VF compiles to integer-domain
-// moves).
+// Unaligned loads and stores through the x86 float intrinsics (a memcpy into VF compiles to integer-domain
+// moves there); a memcpy elsewhere.
 inline VF Load(const float* p) {
 #if defined(__AVX512F__)
     return _mm512_loadu_ps(p);
 #elif defined(__AVX__)
     return _mm256_loadu_ps(p);
-#else
+#elif defined(__SSE2__)
     return _mm_loadu_ps(p);
+#else
+    VF v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
 #endif
 }
 inline void Store(float* p, VF v) {
@@ -74,8 +87,10 @@ inline void Store(float* p, VF v) {
     _mm512_storeu_ps(p, v);
 #elif defined(__AVX__)
     _mm256_storeu_ps(p, v);
-#else
+#elif defined(__SSE2__)
     _mm_storeu_ps(p, v);
+#else
+    std::memcpy(p, &v, sizeof v);
 #endif
 }
 inline VF Select(VI mask, VF a, VF b) { return mask ? a : b; }
