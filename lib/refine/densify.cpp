@@ -160,7 +160,7 @@ DensifyReport Densify(const DensifyOptions& o, bool prune_only, const std::vecto
     for (int64_t i = 0; i < n; ++i) {
         if (!(*keep)[i]) continue;
         const bool transparent = Sigmoid(c.opacities[i]) < o.min_opacity;
-        const bool too_big = prune_only && max_scale(i) > o.prune_scale * extent;
+        const bool too_big = prune_only && max_scale(i) > std::max(o.prune_scale * extent, o.min_prune_scale);
         if (transparent || too_big) {
             (*keep)[i] = 0;
             ++report.pruned;

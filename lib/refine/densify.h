@@ -18,7 +18,10 @@ struct DensifyOptions {
     double grad_threshold = 2e-4;    // mean view-space positional gradient (NDC units, as 3DGS) to densify
     double percent_dense = 0.01;     // clone at most this × scene extent in scale, split above it
     double min_opacity = 0.05;       // prune below (after sigmoid)
-    double prune_scale = 0.008;      // prune-only steps: remove a largest scale above this × extent
+    double prune_scale = 0.008;      // prune-only steps: remove a largest scale above this × extent …
+    double min_prune_scale = 0;      // … and above this (metres): the loop sets 4 × the starting median largest
+                                     // scale, since seed 001's 0.008 assumes 100K Gaussians (a 6,890-Gaussian body
+                                     // starts with scales above it)
     int64_t max_gaussians = 2'000'000;
     // At most this fraction of the Gaussians is cloned or split per step, the largest gradients first: the
     // 3DGS threshold is calibrated for its L1 image loss, while an SDS gradient's scale follows the guidance

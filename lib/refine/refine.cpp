@@ -283,6 +283,16 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     FocalDepthWorkspace fdw;
     double depth_loss = 0;
 
+    DensifyOptions dopt = o.densify_options;
+    if (densify) {
+        std::vector<float> largest(static_cast<size_t>(cloud.size()));
+        for (int64_t i = 0; i < cloud.size(); ++i) {
+            largest[i] = std::exp(std::max({cloud.log_scales[3 * i], cloud.log_scales[3 * i + 1], cloud.log_scales[3 * i + 2]}));
+        }
+        std::nth_element(largest.begin(), largest.begin() + largest.size() / 2, largest.end());
+        dopt.min_prune_scale = std::max(dopt.min_prune_scale, 4.0 * largest[largest.size() / 2]);
+    }
+
     optim::Adam adam(optim::AdamOptions{0.9, 0.99, 1e-15});
     AddAdamGroups(adam, o, cloud);
 
@@ -405,7 +415,7 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
         }
         splat::RenderViewsBackward(gv, cams, ropt, grad_outputs, &batch, &grads);
         CheckFinite(grads, it);
-        if (densify && it <= o.densify_options.densify_until) stats.Add(gv, cams, batch);
+        if (densify && it <= dopt.densify_until) stats.Add(gv, cams, batch);
         adam.Step({cloud.means.data(), cloud.log_scales.data(), cloud.quats.data(), cloud.opacities.data(),
                    cloud.sh.data()},
                   {grads.means.data(), grads.log_scales.data(), grads.quats.data(), grads.opacities.data(),
@@ -414,13 +424,13 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
         for (int v = 0; v < B; ++v) std::swap(grad_outputs[v].rgb, gres.grad_rgb[v]);
         last_loss = loss / B;
 
-        const bool densify_now = densify && o.densify_options.DensifyAt(it);
-        const bool prune_now = densify && o.densify_options.PruneOnlyAt(it);
+        const bool densify_now = densify && dopt.DensifyAt(it);
+        const bool prune_now = densify && dopt.PruneOnlyAt(it);
         if (densify_now || prune_now) {
             std::vector<uint8_t> keep;
             int64_t appended = 0;
             const DensifyReport rep =
-                Densify(o.densify_options, prune_now && !densify_now, stats.MeanGradient(), extent,
+                Densify(dopt, prune_now && !densify_now, stats.MeanGradient(), extent,
                         mesh ? &surface : nullptr, Mix(o.seed ^ static_cast<uint64_t>(it)), &cloud, &keep, &appended);
             adam.Reindex(keep, appended);
             stats.Reset(cloud.size());
