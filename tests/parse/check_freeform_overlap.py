@@ -1,14 +1,20 @@
-"""Checks that no free-form prompt (tests/parse/freeform_prompts.json) shares a sentence with the action
-inventory (data/motion/actions.json): neither the whole motion nor any clause of it, after lower-casing,
-possessives -> "the", the subject dropped and verbs reduced to their base form, equals an inventory phrasing
-(train, held-out, "with" and composition phrasings, both sides).  usage: check_freeform_overlap.py [REPO]"""
+"""Checks that no free-form prompt shares a sentence with the action inventory (data/motion/actions.json) or
+with another free-form set: neither the whole motion nor any clause of it, after lower-casing, possessives ->
+"the", the subject dropped and verbs reduced to their base form, equals an inventory phrasing (train,
+held-out, "with" and composition phrasings, both sides) or a motion / clause with a verb of a prompt in the
+other sets (a verbless fragment such as "the right hand" is not a sentence).
+usage: check_freeform_overlap.py [REPO] [SET.json ...]   (default: tests/parse/freeform_prompts.json and
+tests/parse/freeform_prompts_b.json, each checked against the inventory and the others)"""
 import json
+import os
 import re
 import sys
 
-root = sys.argv[1] if len(sys.argv) > 1 else "."
+args = sys.argv[1:]
+root = args.pop(0) if args and not args[0].endswith(".json") else "."
+sets = args or [root + "/tests/parse/freeform_prompts.json", root + "/tests/parse/freeform_prompts_b.json"]
+sets = [s for s in sets if os.path.exists(s) or sys.exit(f"check_freeform_overlap.py: {s}: no such file")]
 inv = json.load(open(root + "/data/motion/actions.json"))
-prompts = json.load(open(root + "/tests/parse/freeform_prompts.json"))
 forms = {}
 for base, fs in inv["verbs"].items():
     forms[base] = base
@@ -22,6 +28,23 @@ def norm(words):
     return " ".join("the" if w in poss else forms.get(w, w) for w in words)
 
 
+def pieces(prompt):
+    """The normalised motion (subject dropped) and its clauses."""
+    words = re.findall(r"[a-z'-]+|[,;.]", prompt.lower())
+    start = next((i for i, w in enumerate(words) if w in forms), 0)
+    motion = words[start:]
+    out = [motion]
+    cur = []
+    for w in motion:
+        if w in {",", ";", ".", "and", "while", "but", "with", "then"}:
+            out.append(cur)
+            cur = []
+        else:
+            cur.append(w)
+    out.append(cur)
+    return {t for t in (norm([w for w in p if w not in {",", ";", "."}]) for p in out) if t}
+
+
 phrasings = set()
 for entry in inv["primitives"] + inv["compositions"]:
     for key in ("phrasings", "heldout_phrasings", "with_phrasings", "both_with_phrasings"):
@@ -30,24 +53,20 @@ for entry in inv["primitives"] + inv["compositions"]:
                 s = t.replace("{side}", side).replace("{other}", other).replace("{poss}", "the")
                 phrasings.add(norm(s.lower().split()))
 
+tables = {s: json.load(open(s)) for s in sets}
+set_pieces = {s: {t for r in rows for t in pieces(r["prompt"]) if any(w in forms.values() for w in t.split())}
+              for s, rows in tables.items()}
 bad = 0
-for row in prompts:
-    words = re.findall(r"[a-z'-]+|[,;.]", row["prompt"].lower())
-    start = next((i for i, w in enumerate(words) if w in forms), 0)
-    motion = words[start:]
-    pieces = [motion]
-    cur = []
-    for w in motion:
-        if w in {",", ";", ".", "and", "while", "but", "with", "then"}:
-            pieces.append(cur)
-            cur = []
-        else:
-            cur.append(w)
-    pieces.append(cur)
-    for piece in pieces:
-        text = norm([w for w in piece if w not in {",", ";", "."}])
-        if text and text in phrasings:
-            print(f"shared: {row['prompt']!r} has the inventory phrasing {text!r}")
-            bad += 1
-print(f"{len(prompts)} prompts, {bad} share a sentence with the inventory")
+for s, rows in tables.items():
+    others = set().union(set(), *(p for o, p in set_pieces.items() if o != s))
+    for row in rows:
+        for text in sorted(pieces(row["prompt"])):
+            if text in phrasings:
+                print(f"shared: {row['prompt']!r} has the inventory phrasing {text!r}")
+                bad += 1
+            elif text in others:
+                print(f"shared: {row['prompt']!r} has {text!r}, also in another free-form set")
+                bad += 1
+    print(f"{os.path.basename(s)}: {len(rows)} prompts")
+print(f"{bad} shared sentences")
 sys.exit(1 if bad else 0)
