@@ -53,6 +53,29 @@ std::string ReplaceAll(std::string s, const std::string& from, const std::string
     return s;
 }
 
+// Everyday verbs of a few broad classes, read as the inventory verb of their class ("peers" → look,
+// "hunches" → bend). General, not per prompt; verbs that head a held-out phrasing of the inventory are never
+// used (LoadSynonyms drops them), so the corpus's held-out split stays unseen.
+const std::map<std::string, std::string>& SynonymTable() {
+    static const std::map<std::string, std::string> table = {
+        {"stare", "look"},   {"peer", "look"},  {"peek", "look"},     {"glare", "look"},  {"watch", "look"},
+        {"wander", "walk"},  {"amble", "walk"}, {"saunter", "walk"},  {"pace", "walk"},   {"trudge", "walk"},
+        {"hike", "walk"},    {"bounce", "jump"}, {"bound", "jump"},   {"vault", "jump"},  {"hunch", "bend"},
+        {"stoop", "bend"},   {"slump", "bend"},
+    };
+    return table;
+}
+
+// Prepositions that open an adjunct ("at the sky", "to a neighbour", "in prayer"): a phrase of these with no
+// body part in it says where or why, not what moves, and the clause is also matched without it.
+const std::set<std::string>& AdjunctPrepositions() {
+    static const std::set<std::string> preps = {"at",    "to",    "toward", "towards", "through", "into",
+                                                "in",    "for",   "from",   "behind",  "along",   "around",
+                                                "past",  "over",  "under",  "near",    "like",    "onto",
+                                                "on",    "down",  "across", "beside",  "by",      "against"};
+    return preps;
+}
+
 // One embedded inventory phrasing.
 struct Entry {
     std::string text;      // normalised, side words removed
@@ -73,6 +96,7 @@ struct MeaningParser::Impl {
     std::vector<Entry> entries;
     Eigen::MatrixXf emb;  // entries × 384, unit rows
     double embed_seconds = 0;
+    std::map<std::string, std::string> synonyms;  // SynonymTable less the held-out phrasings' verbs
 
     // Lower-case words → the text matched: leading auxiliaries dropped, the first verb in its base form,
     // side words removed ("both" → "the"), "the the" collapsed.
@@ -86,6 +110,7 @@ struct MeaningParser::Impl {
                 if (const auto* heads = lex.HeadsOf(y)) {
                     y = heads->front();
                     verb_done = true;
+                    if (const auto it = synonyms.find(y); it != synonyms.end()) y = it->second;
                 }
             }
             if (y == "left" || y == "right") continue;
@@ -94,6 +119,70 @@ struct MeaningParser::Impl {
             w.push_back(y);
         }
         return JoinWords(w);
+    }
+
+    bool IsPartWord(const std::string& w) const { return lex.part_words.count(w) > 0; }
+
+    // A primitive with an "on {poss} {other} …" phrasing: its side is the one not stood on.
+    bool StandsOnOther(const motion::Primitive& def) const {
+        for (const auto& t : def.phrasing_templates)
+            if (t.find("on {poss} {other}") != std::string::npos) return true;
+        return false;
+    }
+
+    // A clause that opens with a body part and goes on about it ("the arms hanging loosely", "hands on
+    // hips"), as opposed to a bare part list that reuses the previous verb ("… and the right leg").
+    bool IsAbsolute(const std::vector<std::string>& w) const {
+        size_t i = 0;
+        while (i < w.size() && (lex.determiners.count(w[i]) || lex.sides.count(w[i]))) ++i;
+        if (i >= w.size() || !IsPartWord(w[i])) return false;
+        for (size_t j = i + 1; j < w.size(); ++j) {
+            if (!IsPartWord(w[j]) && !lex.sides.count(w[j]) && !lex.determiners.count(w[j]) && w[j] != "and")
+                return true;
+        }
+        return false;
+    }
+
+    // The texts a clause span is matched as: the whole, and the whole without each adjunct phrase that names
+    // no body part (and without all of them). The best-scoring one stands for the span.
+    std::vector<std::string> Variants(const std::vector<std::string>& w) const {
+        std::vector<std::string> out = {Normalize(w)};
+        std::vector<std::pair<size_t, size_t>> pps;
+        for (size_t i = 1; i < w.size(); ++i) {
+            if (!AdjunctPrepositions().count(w[i]) || w[i] == "with") continue;
+            // "down" / "over" right after the verb are particles ("look down", "lean over"), not adjuncts.
+            if ((w[i] == "down" || w[i] == "over") && (i + 1 >= w.size() || !lex.determiners.count(w[i + 1])))
+                continue;
+            size_t j = i + 1;
+            bool part = false;
+            while (j < w.size() && w[j] != "with" && !(AdjunctPrepositions().count(w[j]) && j > i + 1)) {
+                part = part || IsPartWord(w[j]) || (j + 1 < w.size() && IsPartWord(w[j] + " " + w[j + 1]));
+                ++j;
+            }
+            // A body part after a preposition of direction is where one looks or aims ("over his left
+            // shoulder", "at his feet"); after one of contact ("on the hips", "across the chest") it is
+            // the pose itself, and that phrase stays.
+            static const std::set<std::string> direction = {"over", "behind", "past", "toward", "towards", "at"};
+            if ((!part || direction.count(w[i])) && j > i + 1) pps.push_back({i, j});
+            i = j - 1;
+        }
+        auto without = [&](const std::vector<std::pair<size_t, size_t>>& drop) {
+            std::vector<std::string> v;
+            for (size_t i = 0; i < w.size(); ++i) {
+                bool in = false;
+                for (const auto& [b, e] : drop) in = in || (i >= b && i < e);
+                if (!in) v.push_back(w[i]);
+            }
+            return Normalize(v);
+        };
+        for (const auto& pp : pps) out.push_back(without({pp}));
+        if (pps.size() > 1) out.push_back(without(pps));
+        std::sort(out.begin() + 1, out.end());
+        out.erase(std::unique(out.begin() + 1, out.end()), out.end());
+        out.erase(std::remove_if(out.begin() + 1, out.end(),
+                                 [&](const std::string& t) { return t.empty() || t == out[0]; }),
+                  out.end());
+        return out;
     }
 
     std::string TemplateText(const std::string& templ) const {
@@ -178,7 +267,34 @@ namespace {
 std::mutex cache_mutex;
 std::map<std::string, std::weak_ptr<const MeaningParser::Impl>> cache;
 
-Lexicon WithInventoryVerbs(Lexicon lex, const ActionInventory& inv) {
+// SynonymTable without the verbs the inventory already has or that head a held-out phrasing.
+std::map<std::string, std::string> LoadSynonyms(const ActionInventory& inv) {
+    std::set<std::string> heldout;
+    for (const auto& p : inv.primitives)
+        for (const auto& t : p.heldout_templates) heldout.insert(t.substr(0, t.find(' ')));
+    for (const auto& c : inv.compositions)
+        for (const auto& t : c.heldout_templates) heldout.insert(t.substr(0, t.find(' ')));
+    std::map<std::string, std::string> out;
+    for (const auto& [word, verb] : SynonymTable()) {
+        if (!heldout.count(word) && !inv.verbs.count(word)) out[word] = verb;
+    }
+    return out;
+}
+
+Lexicon WithInventoryVerbs(Lexicon lex, const ActionInventory& inv,
+                           const std::map<std::string, std::string>& synonyms) {
+    for (const auto& [word, verb] : synonyms) {
+        if (lex.verbs.count(word)) continue;
+        VerbEntry e;
+        e.key = word;
+        e.words = {word};
+        for (const auto& f : RegularForms(word)) {
+            if (lex.sides.count(f) || lex.part_words.count(f) || lex.determiners.count(f)) continue;
+            auto& heads = lex.forms_to_heads[f];
+            if (std::find(heads.begin(), heads.end(), word) == heads.end()) heads.push_back(word);
+        }
+        lex.verbs[word] = std::move(e);
+    }
     for (const auto& [base, forms] : inv.verbs) {
         if (lex.verbs.count(base)) continue;
         VerbEntry e;
@@ -215,11 +331,20 @@ void Add(std::array<Slot, kNumParts>* slots, int part, int priority, const std::
 struct SideInfo {
     std::vector<Side> sides;
     bool both = false;
+    bool on_side = false;  // the first side word follows "on" / "onto" ("stands on the left foot")
 };
+
+Side PartSide(int part) { return part == 1 || part == 4 ? Side::kLeft : Side::kRight; }
 
 SideInfo Sides(const RuleClause& c) {
     SideInfo s;
-    for (const auto& w : c.words) {
+    for (size_t i = 0; i < c.words.size(); ++i) {
+        const std::string& w = c.words[i];
+        if ((w == "left" || w == "right") && s.sides.empty()) {
+            const bool on = [&](size_t j) { return j < i && (c.words[j] == "on" || c.words[j] == "onto"); }(
+                i >= 1 && c.words[i - 1] == "the" ? i - 2 : i - 1);
+            s.on_side = on;
+        }
         if (w == "left") s.sides.push_back(Side::kLeft);
         if (w == "right") s.sides.push_back(Side::kRight);
         if (w == "both") s.both = true;
@@ -243,7 +368,8 @@ MeaningParser::MeaningParser(Lexicon lexicon, const MeaningOptions& options) : o
     }
     auto impl = std::make_shared<Impl>();
     impl->inv = motion::LoadActionInventory(actions);
-    impl->lex = WithInventoryVerbs(std::move(lexicon), impl->inv);
+    impl->synonyms = LoadSynonyms(impl->inv);
+    impl->lex = WithInventoryVerbs(std::move(lexicon), impl->inv, impl->synonyms);
     impl->rules = RuleParser(impl->lex);
     impl->encoder = std::make_shared<const text::MiniLmEncoder>(text::MiniLmEncoder::Load(minilm));
     impl->Build();
@@ -307,18 +433,27 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
         size_t prompt, clause;
         size_t begin, end;  // word span of the clause's words (with a reused verb prefixed)
         int group;          // 0 the whole clause, 1 its head before "with", 2 the "with …" tail
+        size_t text0, ntexts;  // its variants' rows in `texts` (the best one stands for the piece)
     };
     std::vector<RuleAnalysis> analyses;
     std::vector<std::vector<std::vector<std::string>>> words;  // per prompt, per clause
     std::vector<Piece> pieces;
     std::vector<std::string> texts;
+    auto add_piece = [&](size_t i, size_t k, size_t b, size_t e, int group, std::vector<std::string> v) {
+        pieces.push_back({i, k, b, e, group, texts.size(), v.size()});
+        texts.insert(texts.end(), v.begin(), v.end());
+    };
     for (size_t i = 0; i < prompts.size(); ++i) {
         analyses.push_back(m.rules.Analyze(prompts[i]));
         words.emplace_back();
         for (size_t k = 0; k < analyses[i].clauses.size(); ++k) {
             const RuleClause& c = analyses[i].clauses[k];
             std::vector<std::string> w = c.words;
-            if (!c.reused_verb.empty()) {
+            if (m.IsAbsolute(w)) {
+                // "her arms hanging loosely", "arms relaxed", "his left knee raised": an absolute phrase is a
+                // "with" phrase without the "with" (what the parts are doing, not a new verb's object).
+                w.insert(w.begin(), "with");
+            } else if (!c.reused_verb.empty()) {
                 auto v = SplitWords(c.reused_verb);
                 w.insert(w.begin(), v.begin(), v.end());
             }
@@ -328,15 +463,15 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
             for (const auto& ow : SplitWords(analyses[i].parsed.object))
                 holds = holds && std::find(w.begin(), w.end(), ow) != w.end();
             if (c.negated || w.empty() || holds) continue;
-            pieces.push_back({i, k, 0, w.size(), 0});
-            texts.push_back(m.Normalize(w));
+            add_piece(i, k, 0, w.size(), 0, m.Variants(w));
             const auto with = std::find(w.begin() + 1, w.end(), "with");
             if (with != w.end() && with + 1 != w.end()) {
                 const size_t at = with - w.begin();
-                pieces.push_back({i, k, 0, at, 1});
-                texts.push_back(m.Normalize({w.begin(), w.begin() + at}));
-                pieces.push_back({i, k, at, w.size(), 2});
-                texts.push_back(m.Normalize({w.begin() + at, w.end()}));
+                add_piece(i, k, 0, at, 1, m.Variants({w.begin(), w.begin() + at}));
+                // The tail as a "with" phrase and as the bare part phrase ("the arms up").
+                auto tail = m.Variants({w.begin() + at, w.end()});
+                tail.push_back(m.Normalize({w.begin() + at + 1, w.end()}));
+                add_piece(i, k, at, w.size(), 2, tail);
             }
         }
     }
@@ -372,11 +507,17 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
                         else if (std::find(c.movers.begin(), c.movers.end(), cat) != c.movers.end())
                             mv.push_back(cat);
                     }
-                    found.push_back(m.Best(q.row(next_piece).transpose(), mv, options_.part_margin));
+                    std::pair<int, double> best{-1, -1.0};
+                    for (size_t r = p.text0; r < p.text0 + p.ntexts; ++r) {
+                        const auto b = m.Best(q.row(r).transpose(), mv, options_.part_margin);
+                        if (b.second > best.second) best = b;
+                    }
+                    found.push_back(best);
                     idx.push_back(next_piece);
                     ++next_piece;
                 }
                 const double t = options_.threshold;
+                const std::vector<size_t> idx_all = idx;
                 // The whole clause's match must account for the parts the "with …" tail names ("leap with
                 // the arms up": the arms are not the jump's).
                 bool tail_unexplained = false;
@@ -396,6 +537,15 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
                 } else if (!found.empty() && found[0].second >= t) {
                     matches = {found[0]};
                     idx = {idx[0]};
+                    if (tail_unexplained && found[2].second >= t) {  // "leaps with his arms up"
+                        matches.push_back(found[2]);
+                        idx.push_back(idx_all[2]);
+                    }
+                } else if (found.size() == 3 && found[2].second >= t) {
+                    // A verb the inventory lacks before "with": the "with" phrase still says what the parts
+                    // do ("waits with his hands on his hips").
+                    matches = {found[2]};
+                    idx = {idx[2]};
                 }
                 for (size_t j = 0; j < matches.size(); ++j) {
                     const Piece& p = pieces[idx[j]];
@@ -407,8 +557,12 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
                         const auto& comp = m.inv.compositions[e.composition];
                         const int prio = comp.part == "body" ? 1 : 2;
                         std::vector<std::string> done;
+                        // One side word and no "both": a two-sided arm composition on that side only
+                        // ("flexes his right biceps").
+                        const bool one_side = comp.part != "body" && si.sides.size() == 1 && !si.both;
                         for (int part = 0; part < kNumParts; ++part) {
                             if (comp.parts[part] == m.inv.rest[part]) continue;
+                            if (one_side && Sided(part) && PartSide(part) != si.sides.front()) continue;
                             const std::string txt = m.inv.primitives[comp.parts[part]].phrasings.front();
                             Add(&slots, part, prio, txt);
                         }
@@ -422,7 +576,13 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
                             prims = {e.primitive, def.mirror};
                         } else {
                             Side s = si.sides.empty() ? Side::kRight : si.sides.front();
-                            if (e.other_first) s = si.sides.empty() ? Side::kRight : Opposite(s);
+                            if (m.StandsOnOther(def) && !si.sides.empty()) {
+                                // "stand on the {other} leg": the side one stands on is not the one lifted,
+                                // whichever phrasing matched ("stands on the left foot only").
+                                s = si.on_side ? Opposite(s) : s;
+                            } else if (e.other_first) {
+                                s = si.sides.empty() ? Side::kRight : Opposite(s);
+                            }
                             prims = {s == def.side ? e.primitive : def.mirror};
                         }
                     } else if (def.side != Side::kNone && !si.sides.empty() && si.sides.front() != def.side) {
