@@ -1,5 +1,5 @@
-// The meaning backend: the hand-written free-form prompts (tests/parse/freeform_prompts.json, written before
-// the matcher and sharing no sentence with data/motion/actions.json) scored for the set of moving parts, the
+// The meaning backend: the hand-written free-form prompts (tests/parse/freeform_prompts.json, set A, and
+// freeform_prompts_b.json, set B; neither shares a sentence with data/motion/actions.json) scored for the set of moving parts, the
 // explicit-rest and side rules, the LLM inventory check, and the threshold sweep on the train phrasings.
 #include "parse/meaning_parser.h"
 
@@ -51,17 +51,17 @@ std::string Str(const std::set<std::string>& s) {
     return "{" + out + "}";
 }
 
-json Table() {
-    std::ifstream in(std::string(GH_PARSE_TEST_DIR) + "/freeform_prompts.json");
+json Table(const std::string& name) {
+    std::ifstream in(std::string(GH_PARSE_TEST_DIR) + "/" + name);
     std::stringstream ss;
     ss << in.rdbuf();
     return json::parse(ss.str());
 }
 
-TEST(MeaningParser, FreeFormPrompts) {
-    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
-    const json table = Table();
-    ASSERT_GE(table.size(), 40u);
+// The fraction of a free-form set whose moving-part set is right (every miss and both backends printed).
+double FreeFormAccuracy(const std::string& name) {
+    const json table = Table(name);
+    EXPECT_GE(table.size(), 50u);
     std::vector<std::string> prompts;
     for (const auto& row : table) prompts.push_back(row.at("prompt"));
     const auto t0 = std::chrono::steady_clock::now();
@@ -81,12 +81,24 @@ TEST(MeaningParser, FreeFormPrompts) {
         EXPECT_EQ(got[i].text.rfind("a person", 0), 0u) << got[i].text;
     }
     const double acc = double(right) / table.size(), rules_acc = double(rules_right) / table.size();
-    std::cout << "free-form moving-part sets: meaning " << right << "/" << table.size() << " (" << 100 * acc
+    std::cout << name << " moving-part sets: meaning " << right << "/" << table.size() << " (" << 100 * acc
               << "%), rules " << rules_right << "/" << table.size() << " (" << 100 * rules_acc << "%); "
               << secs << " s for " << table.size()
               << " prompts (first call embeds the inventory: " << Parser().NumPhrasings() << " phrasings in "
               << Parser().EmbedSeconds() << " s)\n";
-    EXPECT_GE(acc, 0.70);  // measured 76.9% (the rule parser: 50%); the goal is 95%
+    return acc;
+}
+
+// Set A: the development set since the adjunct / absolute-phrase / synonym changes (docs/tools/partparse.md).
+TEST(MeaningParser, FreeFormPromptsSetA) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    EXPECT_GE(FreeFormAccuracy("freeform_prompts.json"), 0.92);  // measured 96.2% (first measurement 76.9%)
+}
+
+// Set B: written before those changes and measured once after them; never tuned on. The goal is 95%.
+TEST(MeaningParser, FreeFormPromptsSetB) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    EXPECT_GE(FreeFormAccuracy("freeform_prompts_b.json"), 0.78);  // measured 81.7% (the commit before: 68.3%)
 }
 
 TEST(MeaningParser, ExplicitRestsSidesAndNegation) {
@@ -99,6 +111,12 @@ TEST(MeaningParser, ExplicitRestsSidesAndNegation) {
     EXPECT_EQ(moving("Spiderman puts both hands on his hips"), "{left_arm right_arm}");
     EXPECT_EQ(moving("balance on the left leg"), "{right_leg}");
     EXPECT_EQ(moving("jump without moving the arms"), "{left_leg right_leg}");
+    // Standing on a side lifts the other; one side word takes one arm of a two-arm action; an adjunct says
+    // where, not what moves; an absolute phrase is a "with" phrase.
+    EXPECT_EQ(moving("stand on your right foot"), "{left_leg}");
+    EXPECT_EQ(moving("he flexes his left biceps"), "{left_arm}");
+    EXPECT_EQ(moving("a man points at the moon"), "{right_arm}");
+    EXPECT_EQ(moving("a woman waits, her arms hanging loosely"), "{}");
     const ParsedPrompt p = Parser().Parse("Iron Man raises his left arm");
     EXPECT_EQ(p.appearance, "Iron Man");
     EXPECT_EQ(p.text, "a person raises the left arm");
