@@ -1,8 +1,9 @@
 // The FID's dense kernels behind raw pointers, compiled once per ISA level (baseline, and on x86-64 AVX2+FMA
-// and AVX-512; cmake/GhIsa.cmake) and chosen at run time by simd::ActiveIsa(). Why: Eigen without -mavx2 runs SSE2 code (4× fewer flops per cycle), and a global -march would
-// change Eigen's struct layouts between libraries (see lib/splat/CMakeLists.txt). Each vector ISA's
-// translation unit renames Eigen's namespace, so its instantiations are symbols of its own and never replace
-// the generic ones at link time; no Eigen object crosses this interface. All matrices are column-major.
+// and AVX-512; cmake/GhIsa.cmake) and chosen at run time by simd::ActiveIsa(). Why: Eigen without -mavx2 runs
+// SSE2 code (4× fewer flops per cycle), and a global -march would change Eigen's struct layouts between
+// libraries (see lib/splat/CMakeLists.txt). Each vector ISA's translation unit renames Eigen's namespace, so
+// its instantiations are symbols of its own and never replace the generic ones at link time; no Eigen object
+// crosses this interface. All matrices are column-major.
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,7 @@
-// One ISA's FID kernels; included by fid_kernels_{baseline,avx2,avx512}.cpp with GH_FID_TABLE set and, for the
-// vector ISAs, GH_FID_EIGEN_NS: Eigen's namespace is renamed for the whole translation unit, so every Eigen
-// template and inline function it instantiates is a symbol of its own. (Otherwise the linker would keep one
-// copy of each inline Eigen function for the whole program — SSE2 code here, or AVX code in the other
+// One ISA's FID kernels; included by fid_kernels_{baseline,avx2,avx512}.cpp with GH_FID_TABLE set and, for
+// the vector ISAs, GH_FID_EIGEN_NS: Eigen's namespace is renamed for the whole translation unit, so every
+// Eigen template and inline function it instantiates is a symbol of its own. (Otherwise the linker would keep
+// one copy of each inline Eigen function for the whole program — SSE2 code here, or AVX code in the other
 // libraries.) This file must be the first to include Eigen in its translation unit.
 #ifdef GH_FID_EIGEN_NS
 #ifdef EIGEN_CORE_H

@@ -10,10 +10,13 @@ namespace gh::eval::kernels {
 const Table& Best() {
     switch (simd::ActiveIsa()) {
 #if defined(__x86_64__)
-        case simd::Isa::kAvx512: return Avx512();
-        case simd::Isa::kAvx2: return Avx2();
+        case simd::Isa::kAvx512:
+            return Avx512();
+        case simd::Isa::kAvx2:
+            return Avx2();
 #endif
-        default: return Baseline();
+        default:
+            return Baseline();
     }
 }
 

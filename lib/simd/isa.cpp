@@ -16,10 +16,12 @@ Isa ReadActiveIsa() {
     if (env == nullptr || *env == '\0') return cpu;
     Isa want;
     if (!ParseIsa(env, &want)) {
-        throw Error(std::string("GH_ISA=") + env + ": unknown instruction set, expected baseline, avx2 or avx512");
+        throw Error(std::string("GH_ISA=") + env +
+                    ": unknown instruction set, expected baseline, avx2 or avx512");
     }
     if (static_cast<int>(want) > static_cast<int>(cpu)) {
-        throw Error(std::string("GH_ISA=") + env + ": this CPU does not run it (its best is " + IsaName(cpu) + ")");
+        throw Error(std::string("GH_ISA=") + env + ": this CPU does not run it (its best is " + IsaName(cpu) +
+                    ")");
     }
     return want;
 }

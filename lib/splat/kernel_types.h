@@ -12,8 +12,8 @@ namespace gh::splat::internal {
 constexpr int kTileSize = 16;
 constexpr int kLanes = 8;  // pixels per row chunk of the scalar (double) tile loops
 
-constexpr double kLowPass = 0.3;            // added to the 2D covariance diagonal
-constexpr double kMinAlpha = 1.0 / 255.0;   // contributions below are skipped
+constexpr double kLowPass = 0.3;           // added to the 2D covariance diagonal
+constexpr double kMinAlpha = 1.0 / 255.0;  // contributions below are skipped
 constexpr double kMaxAlpha = 0.99;
 constexpr double kMinTransmittance = 1e-4;  // early stop
 constexpr double kFovClamp = 1.3;           // Jacobian evaluated at |x/z| ≤ 1.3·tan(fov/2)
@@ -28,7 +28,6 @@ struct CameraS {
     S lim_x, lim_y;  // clamp of x/z and y/z for the Jacobian
     int width, height;
 };
-
 
 template <typename S>
 struct GaussiansT {
@@ -66,12 +65,12 @@ struct GradsT {
 // What the tile loops read per Gaussian (projected mean, conic, effective opacity, colour, depth, pixel box).
 template <typename S>
 struct alignas(16 * sizeof(S)) Splat {  // one cache line for float
-    S u, v;          // mean in pixel coordinates (pixel (i, j) centre at (i + 0.5, j + 0.5))
-    S a, b, c;       // conic = inverse of the dilated 2D covariance
-    S opacity;       // sigmoid(logit) · ρ (ρ = 1 unless antialiased)
-    S color[3];      // max(SH + 0.5, 0)
-    S depth;         // view-space z of the mean
-    S r2;            // α ≥ 1/255 only where dᵀ (a b; b c) d ≤ r2 (with a rounding margin; +Inf: no bound)
+    S u, v;      // mean in pixel coordinates (pixel (i, j) centre at (i + 0.5, j + 0.5))
+    S a, b, c;   // conic = inverse of the dilated 2D covariance
+    S opacity;   // sigmoid(logit) · ρ (ρ = 1 unless antialiased)
+    S color[3];  // max(SH + 0.5, 0)
+    S depth;     // view-space z of the mean
+    S r2;        // α ≥ 1/255 only where dᵀ (a b; b c) d ≤ r2 (with a rounding margin; +Inf: no bound)
     int32_t box[4];  // inclusive pixel box x0, y0, x1, y1, clipped to the image
 };
 
@@ -82,26 +81,27 @@ struct StateT {
     int width = 0, height = 0, tiles_x = 0, tiles_y = 0;
     int sh_degree = 0;  // degree evaluated
     int64_t count = 0;
-    std::vector<uint8_t> status;            // N
-    std::vector<Splat<S>> splats;           // N (valid where status == kVisible)
-    std::vector<int32_t> order;             // visible Gaussians, front to back (depth, then index)
-    std::vector<int32_t> rank;              // N: position of a visible Gaussian in `order`
+    std::vector<uint8_t> status;                     // N
+    std::vector<Splat<S>> splats;                    // N (valid where status == kVisible)
+    std::vector<int32_t> order;                      // visible Gaussians, front to back (depth, then index)
+    std::vector<int32_t> rank;                       // N: position of a visible Gaussian in `order`
     std::vector<uint32_t> sort_keys, sort_keys_tmp;  // scratch of the depth sort (kept to avoid reallocation)
     std::vector<int32_t> sort_values_tmp;
-    std::vector<int32_t> tile_rects;        // scratch: N×4, each visible Gaussian's tile rectangle
-    std::vector<int32_t> ranked_rects;      // scratch: the same in depth order
-    std::vector<int64_t> tile_cursor;       // scratch: per-chunk tile counters of the binning
-    std::vector<int64_t> pair_offsets;      // order.size() + 1: each visible Gaussian's (tile) pairs, in tile order
-    std::vector<int64_t> entry_pairs;       // tile entry → its pair (pairs are grouped by Gaussian, depth order)
-    std::vector<int64_t> tile_offsets;      // tiles + 1
-    std::vector<int32_t> tile_entries;      // Gaussian indices (into `splats`), per tile front to back
+    std::vector<int32_t> tile_rects;    // scratch: N×4, each visible Gaussian's tile rectangle
+    std::vector<int32_t> ranked_rects;  // scratch: the same in depth order
+    std::vector<int64_t> tile_cursor;   // scratch: per-chunk tile counters of the binning
+    std::vector<int64_t>
+        pair_offsets;  // order.size() + 1: each visible Gaussian's (tile) pairs, in tile order
+    std::vector<int64_t> entry_pairs;  // tile entry → its pair (pairs are grouped by Gaussian, depth order)
+    std::vector<int64_t> tile_offsets;  // tiles + 1
+    std::vector<int32_t> tile_entries;  // Gaussian indices (into `splats`), per tile front to back
     // Per pixel, tile-major (kTileSize² entries per tile, padding pixels of edge tiles included) in the order
-    // of the kernel pair that writes and reads them (row-major in the scalar loops, vector blocks in the float
-    // kernels): private to the forward/backward pair, so each stores its registers as they are.
-    std::vector<S> final_t;                 // T_final
-    std::vector<S> weight_sum;              // Σ α T
-    std::vector<S> depth;                   // D = Σ α T z
-    std::vector<int32_t> last;              // contributors end (index into the tile's list + 1)
+    // of the kernel pair that writes and reads them (row-major in the scalar loops, vector blocks in the
+    // float kernels): private to the forward/backward pair, so each stores its registers as they are.
+    std::vector<S> final_t;     // T_final
+    std::vector<S> weight_sum;  // Σ α T
+    std::vector<S> depth;       // D = Σ α T z
+    std::vector<int32_t> last;  // contributors end (index into the tile's list + 1)
     // Scratch of the backward pass: per-pair partial derivatives (pair-major), their per-Gaussian sums (depth
     // order) and whether any term was non-zero. One backward at a time per state.
     mutable std::vector<S> pair_grads, rank_grads;
@@ -121,19 +121,20 @@ struct ProjectOptions {
 // kernels.inc, compiled as kernels_baseline.cpp (4 lanes: SSE2 on x86-64, NEON on aarch64) and on x86-64 as
 // kernels_avx2.cpp (8 lanes) and kernels_avx512.cpp (16-lane tiles; the projection stays on the 8-lane AVX2
 // build: its share of a frame is small). tiles.cpp and project.cpp call the build of simd::ActiveIsa().
-#define GH_SPLAT_TILE_KERNELS                                                                                  \
-    void ForwardTileF(int tile, const float background[3], bool write_state, StateT<float>* st,               \
-                      ImagesT<float>* out);                                                                    \
-    void BackwardTileF(int tile, const float background[3], const StateT<float>& st,                          \
+#define GH_SPLAT_TILE_KERNELS                                                                   \
+    void ForwardTileF(int tile, const float background[3], bool write_state, StateT<float>* st, \
+                      ImagesT<float>* out);                                                     \
+    void BackwardTileF(int tile, const float background[3], const StateT<float>& st,            \
                        const GradImagesT<float>& grad_out, float* pair_grads);
 // Projection of Gaussians [begin, end) into st (status, splats); the chain of the summed pair gradients of
 // the visible ones among [begin, end) back to their parameters (+=).
-#define GH_SPLAT_PROJECT_KERNELS                                                                               \
-    void PreprocessRangeF(const GaussiansT<float>& g, const CameraS<float>& cam, const ProjectOptions& options, \
-                          int degree, int64_t begin, int64_t end, StateT<float>* st);                          \
-    void BackwardRangeF(const GaussiansT<float>& g, const CameraS<float>& cam, const ProjectOptions& options,   \
-                        const StateT<float>& st, const float* rank_grads, const uint8_t* rank_has, int64_t begin, \
-                        int64_t end, GradsT<float>* grads);
+#define GH_SPLAT_PROJECT_KERNELS                                                                         \
+    void PreprocessRangeF(const GaussiansT<float>& g, const CameraS<float>& cam,                         \
+                          const ProjectOptions& options, int degree, int64_t begin, int64_t end,         \
+                          StateT<float>* st);                                                            \
+    void BackwardRangeF(const GaussiansT<float>& g, const CameraS<float>& cam,                           \
+                        const ProjectOptions& options, const StateT<float>& st, const float* rank_grads, \
+                        const uint8_t* rank_has, int64_t begin, int64_t end, GradsT<float>* grads);
 namespace baseline {
 GH_SPLAT_TILE_KERNELS
 GH_SPLAT_PROJECT_KERNELS

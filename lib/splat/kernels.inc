@@ -23,6 +23,7 @@ namespace gh::splat::internal::GH_SPLAT_ISA {
 
 #if GH_SPLAT_PROJECT
 #include "splat/sh_basis.inc"
+// (after the SH basis, whose templates it calls)
 #include "splat/project_lanes.inc"
 
 // The vector lane types' tight box: in double lanes, the float vector's two halves in turn.

@@ -1,7 +1,7 @@
 // Vector lane types for the lane-generic preprocessing (project_lanes.inc): F = GH_LANES floats, D = the same
 // bytes of doubles (GH_LANES/2), M/MD = their masks, with the helper names of lanes.h. Included inside an ISA
-// namespace by kernels.inc, whose translation unit is compiled for that ISA (baseline, AVX2 or AVX-512 flags);
-// the tile kernels use it too, for lanes::ExpClamped. GCC/Clang vector extensions only, except sqrt (below).
+// namespace by kernels.inc, whose translation unit is compiled for that ISA (baseline, AVX2 or AVX-512
+// flags); the tile kernels use it too, for lanes::ExpClamped. Vector extensions only, except sqrt (below).
 // NOLINT(build/header_guard): meant for multiple inclusion.
 
 namespace lanes {

@@ -66,7 +66,9 @@ constexpr int64_t kGrain = 1024;
 template <typename S>
 struct Kernels;
 
-ProjectOptions ProjectOptionsOf(const RenderOptions& o) { return ProjectOptions{o.near_plane, o.antialiased}; }
+ProjectOptions ProjectOptionsOf(const RenderOptions& o) {
+    return ProjectOptions{o.near_plane, o.antialiased};
+}
 
 template <>
 struct Kernels<double> {

@@ -1,6 +1,6 @@
 // Float tile kernels on GCC/Clang vector extensions, GH_LANES floats per vector (included by kernels.inc once
-// per ISA level: 4 lanes in the baseline build, 8 in the AVX2 one, 16 in the AVX-512 one; picked at run time by
-// tiles.cpp). Same arithmetic as the generic scalar loops in tiles.cpp (the double instantiation).
+// per ISA level: 4 lanes in the baseline build, 8 in the AVX2 one, 16 in the AVX-512 one; picked at run time
+// by tiles.cpp). Same arithmetic as the generic scalar loops in tiles.cpp (the double instantiation).
 //
 // A vector covers a block of 4×(GH_LANES/4) pixels (4×1 baseline, 4×2 AVX2, 4×4 AVX-512): body Gaussians are
 // small (a (tile, Gaussian) pair covers ≈ 17 pixels at 100 K @ 512²), and square-ish blocks waste fewer lanes

@@ -10,8 +10,8 @@
 #include <cstring>
 #include <limits>
 
-#include "splat/rasterize_internal.h"
 #include "simd/isa.h"
+#include "splat/rasterize_internal.h"
 #include "splat/sh.h"
 
 namespace gh::splat::internal {
@@ -229,10 +229,13 @@ void ForwardTile<float>(int tile, const float background[3], bool write_state, S
                         ImagesT<float>* out) {
     switch (simd::ActiveIsa()) {
 #if defined(__x86_64__)
-        case simd::Isa::kAvx512: return avx512::ForwardTileF(tile, background, write_state, st, out);
-        case simd::Isa::kAvx2: return avx2::ForwardTileF(tile, background, write_state, st, out);
+        case simd::Isa::kAvx512:
+            return avx512::ForwardTileF(tile, background, write_state, st, out);
+        case simd::Isa::kAvx2:
+            return avx2::ForwardTileF(tile, background, write_state, st, out);
 #endif
-        default: return baseline::ForwardTileF(tile, background, write_state, st, out);
+        default:
+            return baseline::ForwardTileF(tile, background, write_state, st, out);
     }
 }
 
@@ -241,10 +244,13 @@ void BackwardTile<float>(int tile, const float background[3], const StateT<float
                          const GradImagesT<float>& grad_out, float* pair_grads) {
     switch (simd::ActiveIsa()) {
 #if defined(__x86_64__)
-        case simd::Isa::kAvx512: return avx512::BackwardTileF(tile, background, st, grad_out, pair_grads);
-        case simd::Isa::kAvx2: return avx2::BackwardTileF(tile, background, st, grad_out, pair_grads);
+        case simd::Isa::kAvx512:
+            return avx512::BackwardTileF(tile, background, st, grad_out, pair_grads);
+        case simd::Isa::kAvx2:
+            return avx2::BackwardTileF(tile, background, st, grad_out, pair_grads);
 #endif
-        default: return baseline::BackwardTileF(tile, background, st, grad_out, pair_grads);
+        default:
+            return baseline::BackwardTileF(tile, background, st, grad_out, pair_grads);
     }
 }
 

@@ -1,9 +1,10 @@
 // The MiniLM encoder's dense work (one BERT layer, LayerNorm, GELU) behind raw float pointers, compiled once
-// per ISA level (baseline, and on x86-64 AVX2+FMA and AVX-512; cmake/GhIsa.cmake) and chosen at run time. Why: Eigen without -mavx2 runs SSE2
-// code, 4× fewer flops per cycle than AVX2+FMA, and a per-library -march would change Eigen's struct layouts
-// between the project's libraries (docs/splat.md). Each vector ISA's translation unit renames Eigen's
-// namespace, so its instantiations never replace the generic ones at link time; no Eigen object crosses this
-// interface. Matrices are row-major, weights as torch.nn.Linear stores them (out × in).
+// per ISA level (baseline, and on x86-64 AVX2+FMA and AVX-512; cmake/GhIsa.cmake) and chosen at run time.
+// Why: Eigen without -mavx2 runs SSE2 code, 4× fewer flops per cycle than AVX2+FMA, and a per-library -march
+// would change Eigen's struct layouts between the project's libraries (docs/splat.md). Each vector ISA's
+// translation unit renames Eigen's namespace, so its instantiations never replace the generic ones at link
+// time; no Eigen object crosses this interface. Matrices are row-major, weights as torch.nn.Linear stores
+// them (out × in).
 #pragma once
 
 #include <cstdint>
