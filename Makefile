@@ -7,7 +7,7 @@ CMAKE_ARGS ?=
 PYTHON_ENV := .venv
 DEPS_STAMP := $(BUILD)/.deps-stamp
 
-.PHONY: all deps build test test-asan test-llm bench demo fuzz fuzz-run clean help
+.PHONY: all deps build test test-asan test-aarch64 test-llm bench demo fuzz fuzz-run clean help
 
 all: build
 
@@ -16,6 +16,7 @@ help:
 	@echo "make            build Release into $(BUILD)/ (Ninja)"
 	@echo "make test       run the whole test suite (CTest)"
 	@echo "make test-asan  run the suite under ASan+UBSan ($(ASAN_BUILD)/)"
+	@echo "make test-aarch64  cross-build the core modules for aarch64, run their unit tests under qemu (build-aarch64/)"
 	@echo "make test-llm   partparse --llm against a local llama.cpp server (first run builds it, ~8 min)"
 	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
 	@echo "make demo       posed body -> Gaussians -> out/demo/"
@@ -42,6 +43,10 @@ test-asan: $(DEPS_STAMP)
 	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Asan -DGH_BUILD_BENCH=OFF $(CMAKE_ARGS)
 	cmake --build $(ASAN_BUILD) -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS)
+
+# The core modules (GH_CORE_ONLY) cross-compiled for aarch64, unit tests under qemu; installs its cross packages.
+test-aarch64: $(DEPS_STAMP)
+	bash scripts/test-aarch64.sh build-aarch64
 
 bench: build
 	bash bench/run.sh $(BUILD)

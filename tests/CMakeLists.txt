@@ -7,7 +7,16 @@ include(GoogleTest)
 set(GH_TEST_DATA "${CMAKE_CURRENT_SOURCE_DIR}/data")
 set(GH_PYTHON "${PROJECT_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH "Python with numpy and plyfile")
 
+# The core build (GH_CORE_ONLY, the aarch64 CI) leaves out the code these tests check (top-level CMakeLists.txt):
+# image files (OpenCV, OpenEXR), Gaussian placement (CGAL), mesh I/O (OpenMesh).
+if(GH_CORE_ONLY)
+  set(GH_CORE_SKIPPED_TESTS io_image_test body_gaussians_test body_default_model_test body_mesh_io_test)
+endif()
+
 function(gh_add_gtest name)
+  if(name IN_LIST GH_CORE_SKIPPED_TESTS)
+    return()
+  endif()
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
@@ -19,7 +28,7 @@ endfunction()
 # The kernels of splat, eval and text run at one ISA level per process (lib/simd, GH_ISA). The discovered
 # tests run at the best level of the machine (GH_CPU_ISA, cmake/GhIsa.cmake); gh_add_isa_test registers the
 # whole binary once more per other level in GH_TEST_ISAS, as `<TARGET>_<level>` with GH_ISA=<level>. By default
-# GH_TEST_ISAS holds the levels this machine runs (baseline alone when cross-compiling, so a cross build
+# GH_TEST_ISAS holds the levels this machine runs (baseline alone when cross-compiling, so the aarch64 build
 # runs each binary once); a level the CPU lacks may be listed on purpose (a CI runner expected to have AVX-512):
 # its variants then fail loudly (simd::ActiveIsa throws) instead of silently running another level.
 list(FIND GH_ISA_LEVELS "${GH_CPU_ISA}" _gh_cpu_level)
@@ -47,12 +56,14 @@ endif()
 add_subdirectory(io)
 add_subdirectory(body)
 add_subdirectory(splat)
-add_subdirectory(cli)
 add_subdirectory(eval)
 add_subdirectory(text)
-add_subdirectory(parse)
-add_subdirectory(optim)
-add_subdirectory(refine)
+if(NOT GH_CORE_ONLY)  # the tools and lib/parse are not in the core build
+  add_subdirectory(cli)
+  add_subdirectory(parse)
+  add_subdirectory(optim)
+  add_subdirectory(refine)
+endif()
 if(NOT GH_CORE_ONLY)
   add_subdirectory(motion)
 endif()

@@ -5,8 +5,11 @@ add_library(gh_splat STATIC
   binning.cpp
   tiles.cpp
   sh.cpp
-  gsrender.cpp
 )
+# gsrender writes PNG/EXR/MP4 through io/image.h (OpenCV, OpenEXR): not in the core build (GH_CORE_ONLY).
+if(NOT GH_CORE_ONLY)
+  target_sources(gh_splat PRIVATE gsrender.cpp)
+endif()
 target_include_directories(gh_splat PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(gh_splat PUBLIC gh_io Eigen3::Eigen PRIVATE TBB::tbb nlohmann_json::nlohmann_json gh_log
   gh_simd)
