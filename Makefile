@@ -7,7 +7,7 @@ CMAKE_ARGS ?=
 PYTHON_ENV := .venv
 DEPS_STAMP := $(BUILD)/.deps-stamp
 
-.PHONY: all deps build test test-asan test-aarch64 test-llm bench demo fuzz fuzz-run clean help
+.PHONY: all deps build test test-asan test-aarch64 test-llm bench demo fuzz fuzz-run format format-check clean help
 
 all: build
 
@@ -21,6 +21,7 @@ help:
 	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
 	@echo "make demo       posed body -> Gaussians -> out/demo/"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
+	@echo "make format     clang-format the tracked C++ sources in place; make format-check only checks (CI)"
 
 $(DEPS_STAMP): scripts/install-deps.sh scripts/setup-python.sh scripts/requirements-test.txt scripts/fetch-minilm.sh
 	bash scripts/install-deps.sh
@@ -59,6 +60,15 @@ fuzz: $(DEPS_STAMP)
 	  -DGH_BUILD_TESTS=OFF -DGH_BUILD_BENCH=OFF $(CMAKE_ARGS)
 	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target npz_fuzz ply_fuzz
 	bash tests/fuzz/run.sh $(FUZZ_BUILD) $${FUZZ_RUNS:-20000}
+
+# Every tracked C++ source but the generated Unicode tables (scripts/make_unicode_tables.py writes those).
+CXX_SOURCES = $(shell git ls-files '*.cpp' '*.h' '*.inc' | grep -v '^lib/text/unicode_tables.inc$$')
+
+format:
+	clang-format -i $(CXX_SOURCES)
+
+format-check:
+	clang-format --dry-run -Werror $(CXX_SOURCES)
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

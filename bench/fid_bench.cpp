@@ -17,7 +17,8 @@ RowMatrixXd Features(int64_t n, int64_t d, uint64_t seed, double shift) {
     std::mt19937_64 rng(seed);
     std::normal_distribution<double> g(0, 1);
     Eigen::RowVectorXd scale(d);
-    for (int64_t k = 0; k < d; ++k) scale[k] = std::pow(10.0, -2.0 * static_cast<double>(k) / static_cast<double>(d));
+    for (int64_t k = 0; k < d; ++k)
+        scale[k] = std::pow(10.0, -2.0 * static_cast<double>(k) / static_cast<double>(d));
     RowMatrixXd z(n, d);
     for (int64_t i = 0; i < n; ++i) {
         for (int64_t k = 0; k < d; ++k) z(i, k) = g(rng) * scale[k] + shift;

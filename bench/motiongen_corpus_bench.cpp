@@ -1,6 +1,6 @@
 // The synthetic corpus's speed (issue #8: ≥ 100,000 training samples in under a minute on 2 cores): samples/s
-// of the generator alone and with partparse's rule part texts, on 1 and 2 threads. The whole CLI run (inventory,
-// generation, parsing, NPZ writing) is timed in docs/data.md.
+// of the generator alone and with partparse's rule part texts, on 1 and 2 threads. The whole CLI run
+// (inventory, generation, parsing, NPZ writing) is timed in docs/data.md.
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -16,14 +16,17 @@ const gh::motion::ActionInventory& Inventory() {
 }
 
 void BM_CorpusGenerate(benchmark::State& state) {
-    tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(state.range(0)));
+    tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
+                                static_cast<size_t>(state.range(0)));
     const int64_t n = 20000;
-    for (auto _ : state) benchmark::DoNotOptimize(gh::motion::GenerateSplit(Inventory(), 0, gh::motion::kTrain, n));
+    for (auto _ : state)
+        benchmark::DoNotOptimize(gh::motion::GenerateSplit(Inventory(), 0, gh::motion::kTrain, n));
     state.SetItemsProcessed(state.iterations() * n);
 }
 
 void BM_CorpusGenerateAndParse(benchmark::State& state) {
-    tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(state.range(0)));
+    tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
+                                static_cast<size_t>(state.range(0)));
     const int64_t n = 20000;
     for (auto _ : state) {
         gh::motion::Corpus c = gh::motion::MakeSyntheticCorpus(Inventory(), 0, "train", n);

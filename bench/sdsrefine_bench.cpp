@@ -3,10 +3,10 @@
 // Adam (the reported time), the guidance and the focal depth loss. The palette guidance stands in for the
 // prior (its cost is reported apart, as the issue asks).
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <map>
-#include <unistd.h>
 
 #include "body/body_gaussians.h"
 #include "body/body_model.h"
@@ -18,7 +18,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The rest-pose body as smpl2gs would write it (surface samples, random colours, part labels), once per count.
+// The rest-pose body as smpl2gs would write it (surface samples, random colours, part labels), once per
+// count.
 std::string BodyPly(int64_t count) {
     static std::map<int64_t, std::string> cache;
     if (auto it = cache.find(count); it != cache.end()) return it->second;

@@ -8,8 +8,7 @@
 namespace {
 
 const gh::body::BodyModel& Model() {
-    static const gh::body::BodyModel m =
-        gh::body::LoadBodyModel(gh::body::ResolveBodyModelPath(""));
+    static const gh::body::BodyModel m = gh::body::LoadBodyModel(gh::body::ResolveBodyModelPath(""));
     return m;
 }
 

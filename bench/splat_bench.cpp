@@ -3,11 +3,10 @@
 // work the kernel schedules) per second and the fraction of the DESIGN.md §4 cost model (2.7 G/s forward,
 // 0.9 G/s forward+backward on 2 AVX2 cores).
 #include <benchmark/benchmark.h>
-#include <tbb/global_control.h>
 #include <sys/resource.h>
+#include <tbb/global_control.h>
 
 #include <Eigen/Core>
-
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -78,7 +77,8 @@ Camera BodyCamera(const gh::io::GaussianCloud& cloud, int size, bool side) {
 double ProcessCpuSeconds() {
     rusage u{};
     getrusage(RUSAGE_SELF, &u);
-    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 double Evaluations(const gh::splat::RenderState& state) {
@@ -104,7 +104,7 @@ void BM_SplatForward(benchmark::State& state) {
     const gh::splat::GaussianView view = gh::splat::ViewOf(cloud);
     gh::splat::RenderOptions opt;
     gh::splat::RenderState rs;
-    gh::splat::RenderOutput out;  // reused: no per-frame allocation
+    gh::splat::RenderOutput out;                   // reused: no per-frame allocation
     gh::splat::Render(view, cam, opt, &rs, &out);  // once with a state, for the work counters below
     const double cpu0 = ProcessCpuSeconds();
     for (auto _ : state) {
@@ -160,8 +160,8 @@ void BM_SplatForwardBackward(benchmark::State& state) {
     state.counters["fps"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-// One SDS iteration's renderer work (seed 000: 8 fixed cameras evenly on a circle of radius 3 around the body):
-// 8 views at 512², forward + backward, through RenderViews / RenderViewsBackward. Arg: Gaussians.
+// One SDS iteration's renderer work (seed 000: 8 fixed cameras evenly on a circle of radius 3 around the
+// body): 8 views at 512², forward + backward, through RenderViews / RenderViewsBackward. Arg: Gaussians.
 void BM_SplatViews8ForwardBackward(benchmark::State& state) {
     const auto& cloud = Body(state.range(0));
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
@@ -197,8 +197,8 @@ void BM_SplatViews8ForwardBackward(benchmark::State& state) {
 }
 BENCHMARK(BM_SplatViews8ForwardBackward)->Arg(6890)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// Backward pass alone on one thread (the per-core comparison with a serial peer kernel): the forward runs once
-// outside the timing. Args: Gaussians, size.
+// Backward pass alone on one thread (the per-core comparison with a serial peer kernel): the forward runs
+// once outside the timing. Args: Gaussians, size.
 void BM_SplatBackwardOneThread(benchmark::State& state) {
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
     const auto& cloud = Body(state.range(0));

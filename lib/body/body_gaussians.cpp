@@ -146,7 +146,8 @@ io::GaussianCloud BodyToGaussians(const BodyModel& model, const RowMatrixX3d& ve
         std::vector<double> cdf(F);
         double total = 0;
         for (int64_t f = 0; f < F; ++f) {
-            Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
+            Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)),
+                            c = vertices.row(faces(f, 2));
             total += 0.5 * (b - a).cross(c - a).norm();
             cdf[f] = total;
         }
@@ -164,7 +165,8 @@ io::GaussianCloud BodyToGaussians(const BodyModel& model, const RowMatrixX3d& ve
             int64_t f = std::min<int64_t>(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin(), F - 1);
             double r1 = std::sqrt(Uniform(rng)), r2 = Uniform(rng);
             double w0 = 1.0 - r1, w1 = r1 * (1.0 - r2), w2 = r1 * r2;
-            Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
+            Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)),
+                            c = vertices.row(faces(f, 2));
             face_of[i] = static_cast<int32_t>(f);
             b0[i] = static_cast<float>(w0);
             b1[i] = static_cast<float>(w1);
@@ -188,12 +190,21 @@ io::GaussianCloud BodyToGaussians(const BodyModel& model, const RowMatrixX3d& ve
         for (int c = 0; c < 3; ++c) cloud.means[3 * i + c] = static_cast<float>(centers(i, c));
         Eigen::Vector3d rgb = Eigen::Vector3d::Constant(0.5);  // every ColorScheme sets it below
         switch (o.color) {
-            case ColorScheme::kRandom: rgb = {Uniform(rng), Uniform(rng), Uniform(rng)}; break;
-            case ColorScheme::kGray: rgb = {0.5, 0.5, 0.5}; break;
-            case ColorScheme::kSkin: rgb = {0.87, 0.68, 0.56}; break;
-            case ColorScheme::kParts: rgb = PartColor(part[i]); break;
+            case ColorScheme::kRandom:
+                rgb = {Uniform(rng), Uniform(rng), Uniform(rng)};
+                break;
+            case ColorScheme::kGray:
+                rgb = {0.5, 0.5, 0.5};
+                break;
+            case ColorScheme::kSkin:
+                rgb = {0.87, 0.68, 0.56};
+                break;
+            case ColorScheme::kParts:
+                rgb = PartColor(part[i]);
+                break;
         }
-        for (int c = 0; c < 3; ++c) cloud.sh[(i * K) * 3 + c] = static_cast<float>((rgb[c] - 0.5) / io::kShC0);
+        for (int c = 0; c < 3; ++c)
+            cloud.sh[(i * K) * 3 + c] = static_cast<float>((rgb[c] - 0.5) / io::kShC0);
         cloud.opacities[i] = opacity_logit;
         const double s = std::log(spacing[i]);
         cloud.log_scales[3 * i + 0] = static_cast<float>(s);

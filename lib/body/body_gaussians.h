@@ -16,20 +16,20 @@ enum class ColorScheme { kRandom, kGray, kSkin, kParts };
 
 struct BodyGaussianOptions {
     GaussianMode mode = GaussianMode::kVertex;
-    int64_t count = 100000;     // surface mode only
+    int64_t count = 100000;  // surface mode only
     ColorScheme color = ColorScheme::kRandom;
     int sh_degree = 0;
-    double opacity = 0.1;       // initial opacity (stored as a logit)
-    double flatness = 0.1;      // scale along the normal relative to the in-plane scale
-    int knn = 3;                // neighbours averaged for the initial scale (3DGS uses 3)
+    double opacity = 0.1;   // initial opacity (stored as a logit)
+    double flatness = 0.1;  // scale along the normal relative to the in-plane scale
+    int knn = 3;            // neighbours averaged for the initial scale (3DGS uses 3)
     uint64_t seed = 0;
 };
 
 // The colour each part gets with ColorScheme::kParts (left parts cool, right parts warm).
 Eigen::Vector3d PartColor(int part);
 
-// Builds the Gaussians on `vertices` (the posed mesh, in world coordinates) with the model's faces and labels.
-// Positions are not centred here; see CenterCloud.
+// Builds the Gaussians on `vertices` (the posed mesh, in world coordinates) with the model's faces and
+// labels. Positions are not centred here; see CenterCloud.
 io::GaussianCloud BodyToGaussians(const BodyModel& model, const RowMatrixX3d& vertices,
                                   const BodyGaussianOptions& options);
 

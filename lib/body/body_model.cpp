@@ -1,7 +1,6 @@
 #include "body/body_model.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 
@@ -15,21 +14,21 @@ const std::array<const char*, kNumParts> kPartNames = {"head",  "left_arm", "rig
                                                        "torso", "left_leg", "right_leg"};
 
 const std::array<const char*, kNumSmplJoints> kSmplJointNames = {
-    "pelvis",        "left_hip",       "right_hip",  "spine1",      "left_knee",  "right_knee",
-    "spine2",        "left_ankle",     "right_ankle", "spine3",     "left_foot",  "right_foot",
-    "neck",          "left_collar",    "right_collar", "head",      "left_shoulder", "right_shoulder",
-    "left_elbow",    "right_elbow",    "left_wrist", "right_wrist", "left_hand",  "right_hand"};
+    "pelvis",     "left_hip",    "right_hip",    "spine1",      "left_knee",     "right_knee",
+    "spine2",     "left_ankle",  "right_ankle",  "spine3",      "left_foot",     "right_foot",
+    "neck",       "left_collar", "right_collar", "head",        "left_shoulder", "right_shoulder",
+    "left_elbow", "right_elbow", "left_wrist",   "right_wrist", "left_hand",     "right_hand"};
 
-const std::array<int, kNumSmplJoints> kSmplParents = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8,
-                                                      9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
+const std::array<int, kNumSmplJoints> kSmplParents = {-1, 0, 0, 0,  1,  2,  3,  4,  5,  6,  7,  8,
+                                                      9,  9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
 
 const std::array<Part, kNumSmplJoints> kSmplJointPart = {
-    kTorso,   kLeftLeg,  kRightLeg, kTorso,   kLeftLeg, kRightLeg, kTorso,   kLeftLeg,
-    kRightLeg, kTorso,   kLeftLeg,  kRightLeg, kHead,   kLeftArm,  kRightArm, kHead,
-    kLeftArm, kRightArm, kLeftArm,  kRightArm, kLeftArm, kRightArm, kLeftArm, kRightArm};
+    kTorso,    kLeftLeg,  kRightLeg, kTorso,    kLeftLeg, kRightLeg, kTorso,    kLeftLeg,
+    kRightLeg, kTorso,    kLeftLeg,  kRightLeg, kHead,    kLeftArm,  kRightArm, kHead,
+    kLeftArm,  kRightArm, kLeftArm,  kRightArm, kLeftArm, kRightArm, kLeftArm,  kRightArm};
 
-const std::array<const char*, kNumSubLabels> kSubLabelNames = {"none",      "left_hand", "right_hand",
-                                                               "face",      "left_foot", "right_foot"};
+const std::array<const char*, kNumSubLabels> kSubLabelNames = {"none", "left_hand", "right_hand",
+                                                               "face", "left_foot", "right_foot"};
 
 namespace {
 
@@ -45,12 +44,16 @@ struct JointLayout {
 
 JointLayout LayoutFor(int num_joints, const std::string& source) {
     switch (num_joints) {
-        case 24: return {ModelKind::kSmpl, 24, 22, 23};
-        case 52: return {ModelKind::kSmplH, 52, 25, 40};  // left/right middle1
-        case 55: return {ModelKind::kSmplX, 55, 28, 43};  // after jaw and eyes
+        case 24:
+            return {ModelKind::kSmpl, 24, 22, 23};
+        case 52:
+            return {ModelKind::kSmplH, 52, 25, 40};  // left/right middle1
+        case 55:
+            return {ModelKind::kSmplX, 55, 28, 43};  // after jaw and eyes
         default:
             throw InputError(source, "key 'kintree_table'",
-                             "has " + std::to_string(num_joints) + " joints, expected 24 (SMPL), 52 (SMPL-H) or 55 (SMPL-X)");
+                             "has " + std::to_string(num_joints) +
+                                 " joints, expected 24 (SMPL), 52 (SMPL-H) or 55 (SMPL-X)");
     }
 }
 
@@ -125,7 +128,10 @@ BodyModel LoadBodyModel(const std::string& path) {
     const int64_t F = npz.Get("f").shape[0];
     std::vector<int64_t> f = npz.GetInts("f");
     for (int64_t x : f) {
-        if (x < 0 || x >= V) throw InputError(path, "key 'f'", "vertex index " + std::to_string(x) + " out of range [0," + std::to_string(V) + ")");
+        if (x < 0 || x >= V)
+            throw InputError(
+                path, "key 'f'",
+                "vertex index " + std::to_string(x) + " out of range [0," + std::to_string(V) + ")");
     }
     m.faces.resize(F, 3);
     for (int64_t i = 0; i < F * 3; ++i) m.faces.data()[i] = static_cast<int32_t>(f[i]);
@@ -140,10 +146,13 @@ BodyModel LoadBodyModel(const std::string& path) {
         int64_t p = kt[j];
         // The root's parent is −1, or 2³²−1 where the table was stored unsigned (official SMPL files).
         if (j == 0) {
-            if (p != -1 && p != 4294967295LL) throw InputError(path, "key 'kintree_table'", "joint 0 must be the root (parent -1)");
+            if (p != -1 && p != 4294967295LL)
+                throw InputError(path, "key 'kintree_table'", "joint 0 must be the root (parent -1)");
             p = -1;
         } else if (p < 0 || p >= j) {
-            throw InputError(path, "key 'kintree_table'", "joint " + std::to_string(j) + " has parent " + std::to_string(p) + ", expected a joint before it");
+            throw InputError(path, "key 'kintree_table'",
+                             "joint " + std::to_string(j) + " has parent " + std::to_string(p) +
+                                 ", expected a joint before it");
         }
         m.parents[j] = static_cast<int>(p);
     }
@@ -175,14 +184,18 @@ BodyModel LoadBodyModel(const std::string& path) {
     for (int64_t v = 0; v < V; ++v) {
         double s = m.weights.row(v).sum();
         if (std::abs(s - 1.0) > 1e-3 || m.weights.row(v).minCoeff() < -1e-6) {
-            throw InputError(path, "key 'weights'", "row " + std::to_string(v) + " is not a convex combination (sums to " + std::to_string(s) + ")");
+            throw InputError(path, "key 'weights'",
+                             "row " + std::to_string(v) + " is not a convex combination (sums to " +
+                                 std::to_string(s) + ")");
         }
     }
 
     if (npz.Has("joint_names")) {
         m.joint_names = npz.Get("joint_names").Strings();
         if (static_cast<int64_t>(m.joint_names.size()) != J) {
-            throw InputError(path, "key 'joint_names'", "has " + std::to_string(m.joint_names.size()) + " names, expected " + std::to_string(J));
+            throw InputError(
+                path, "key 'joint_names'",
+                "has " + std::to_string(m.joint_names.size()) + " names, expected " + std::to_string(J));
         }
     }
 
@@ -191,7 +204,10 @@ BodyModel LoadBodyModel(const std::string& path) {
         std::vector<int64_t> labels = npz.GetInts("part_labels");
         m.part_labels.resize(V);
         for (int64_t v = 0; v < V; ++v) {
-            if (labels[v] < 0 || labels[v] >= kNumParts) throw InputError(path, "key 'part_labels'", "value " + std::to_string(labels[v]) + " at " + std::to_string(v) + " is not a part index 0..5");
+            if (labels[v] < 0 || labels[v] >= kNumParts)
+                throw InputError(path, "key 'part_labels'",
+                                 "value " + std::to_string(labels[v]) + " at " + std::to_string(v) +
+                                     " is not a part index 0..5");
             m.part_labels[v] = static_cast<uint8_t>(labels[v]);
         }
         m.sub_labels.assign(V, kNoSub);
@@ -199,7 +215,10 @@ BodyModel LoadBodyModel(const std::string& path) {
             npz.RequireShape("sub_labels", {V}, "(V,)");
             std::vector<int64_t> subs = npz.GetInts("sub_labels");
             for (int64_t v = 0; v < V; ++v) {
-                if (subs[v] < 0 || subs[v] >= kNumSubLabels) throw InputError(path, "key 'sub_labels'", "value " + std::to_string(subs[v]) + " at " + std::to_string(v) + " is not a sub-label code 0..5");
+                if (subs[v] < 0 || subs[v] >= kNumSubLabels)
+                    throw InputError(path, "key 'sub_labels'",
+                                     "value " + std::to_string(subs[v]) + " at " + std::to_string(v) +
+                                         " is not a sub-label code 0..5");
                 m.sub_labels[v] = static_cast<uint8_t>(subs[v]);
             }
         }
@@ -234,14 +253,15 @@ PosedBody PoseBody(const BodyModel& m, const BodyPose& pose) {
     const int J = m.num_joints();
     if (static_cast<int>(pose.betas.size()) > m.num_betas()) {
         throw InputError(m.source, "key 'shapedirs'",
-                         "model has " + std::to_string(m.num_betas()) + " shape coefficients, the pose gives " +
-                             std::to_string(pose.betas.size()));
+                         "model has " + std::to_string(m.num_betas()) +
+                             " shape coefficients, the pose gives " + std::to_string(pose.betas.size()));
     }
 
     // Shape blend shapes: v_shaped = T̄ + S·β.
     Eigen::VectorXd v_shaped = Eigen::Map<const Eigen::VectorXd>(m.v_template.data(), 3 * V);
     if (!pose.betas.empty()) {
-        Eigen::Map<const Eigen::VectorXd> beta(pose.betas.data(), static_cast<Eigen::Index>(pose.betas.size()));
+        Eigen::Map<const Eigen::VectorXd> beta(pose.betas.data(),
+                                               static_cast<Eigen::Index>(pose.betas.size()));
         v_shaped += m.shapedirs.leftCols(beta.size()) * beta;
     }
     Eigen::Map<const RowMatrixX3d> shaped(v_shaped.data(), V, 3);
@@ -252,7 +272,8 @@ PosedBody PoseBody(const BodyModel& m, const BodyPose& pose) {
     std::vector<Eigen::Matrix3d> rot(J, Eigen::Matrix3d::Identity());
     const int driven = m.kind == ModelKind::kSmpl ? kNumSmplJoints : 22;
     for (int k = 0; k < driven; ++k) {
-        rot[k] = AxisAngleToMatrix(Eigen::Vector3d(pose.axis_angle[3 * k], pose.axis_angle[3 * k + 1], pose.axis_angle[3 * k + 2]));
+        rot[k] = AxisAngleToMatrix(
+            Eigen::Vector3d(pose.axis_angle[3 * k], pose.axis_angle[3 * k + 1], pose.axis_angle[3 * k + 2]));
     }
 
     // Pose blend shapes: v_posed = v_shaped + P·vec(R_k − I), k ≥ 1.
@@ -309,7 +330,8 @@ PosedBody PoseBody(const BodyModel& m, const BodyPose& pose) {
 RowMatrixX3d VertexNormals(const RowMatrixX3d& vertices, const RowMatrixX3i& faces) {
     RowMatrixX3d n = RowMatrixX3d::Zero(vertices.rows(), 3);
     for (Eigen::Index f = 0; f < faces.rows(); ++f) {
-        Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
+        Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)),
+                        c = vertices.row(faces(f, 2));
         Eigen::Vector3d fn = (b - a).cross(c - a);  // length = 2·area: area weighting for free
         for (int i = 0; i < 3; ++i) n.row(faces(f, i)) += fn.transpose();
     }

@@ -1,10 +1,9 @@
-// SMPL-family body models (SMPL, SMPL-H, SMPL-X official .npz files and the project's free Anny-derived default)
-// and their posing: shape blend shapes, pose blend shapes, joint regression, forward kinematics with
+// SMPL-family body models (SMPL, SMPL-H, SMPL-X official .npz files and the project's free Anny-derived
+// default) and their posing: shape blend shapes, pose blend shapes, joint regression, forward kinematics with
 // Rodrigues, linear blend skinning — the standard SMPL math (Loper et al. 2015, Eq. 1–4).
 #pragma once
 
 #include <Eigen/Core>
-
 #include <array>
 #include <cstdint>
 #include <string>
@@ -35,15 +34,15 @@ using RowMatrixX3i = Eigen::Matrix<int32_t, Eigen::Dynamic, 3, Eigen::RowMajor>;
 enum class ModelKind { kSmpl, kSmplH, kSmplX };
 
 struct BodyModel {
-    std::string source;        // the .npz it came from
+    std::string source;  // the .npz it came from
     ModelKind kind = ModelKind::kSmpl;
-    RowMatrixX3d v_template;   // V×3
-    RowMatrixX3i faces;        // F×3
-    Eigen::MatrixXd shapedirs; // 3V×B, row 3v+c
-    Eigen::MatrixXd posedirs;  // 3V×9(J−1), row 3v+c; empty when the file's posedirs are all zero
+    RowMatrixX3d v_template;      // V×3
+    RowMatrixX3i faces;           // F×3
+    Eigen::MatrixXd shapedirs;    // 3V×B, row 3v+c
+    Eigen::MatrixXd posedirs;     // 3V×9(J−1), row 3v+c; empty when the file's posedirs are all zero
     Eigen::MatrixXd j_regressor;  // J×V
-    Eigen::MatrixXd weights;   // V×J
-    std::vector<int> parents;  // J, parents[0] = −1
+    Eigen::MatrixXd weights;      // V×J
+    std::vector<int> parents;     // J, parents[0] = −1
     std::vector<std::string> joint_names;  // J (empty when the file has none)
     std::vector<uint8_t> part_labels;      // V, P order
     std::vector<uint8_t> sub_labels;       // V, SubLabel codes
@@ -76,10 +75,10 @@ struct BodyPose {
 };
 
 struct PosedBody {
-    RowMatrixX3d vertices;               // V×3, world
-    RowMatrixX3d joints;                 // J×3 model joints, world
+    RowMatrixX3d vertices;                  // V×3, world
+    RowMatrixX3d joints;                    // J×3 model joints, world
     std::vector<Eigen::Matrix4d> skinning;  // J: rest-space vertex → posed (G_k·[I | −J_k], plus trans)
-    RowMatrixX3d smpl_joints() const;    // 24×3 (needs the model's smpl_joint map, set by PoseBody)
+    RowMatrixX3d smpl_joints() const;       // 24×3 (needs the model's smpl_joint map, set by PoseBody)
     std::array<int, kNumSmplJoints> smpl_joint{};
 };
 
@@ -87,7 +86,8 @@ struct PosedBody {
 Eigen::Matrix3d AxisAngleToMatrix(const Eigen::Vector3d& axis_angle);
 
 // v_shaped = T̄ + S·β; J = 𝒥·v_shaped; v_posed = v_shaped + P·(R − I); FK; LBS; + trans.
-// SMPL-H / SMPL-X: the 24 SMPL rotations drive the first 22 body joints; hand, jaw and eye joints stay at rest.
+// SMPL-H / SMPL-X: the 24 SMPL rotations drive the first 22 body joints; hand, jaw and eye joints stay at
+// rest.
 PosedBody PoseBody(const BodyModel& model, const BodyPose& pose);
 
 // Per-vertex area-weighted normals of a mesh.

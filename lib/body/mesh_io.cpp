@@ -2,7 +2,6 @@
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
-
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -67,7 +66,8 @@ TriangleMesh ReadTriangleMesh(const std::string& path) {
     const bool ok = OpenMesh::IO::read_mesh(mesh, path, opt);
     omerr().enable();
     omlog().enable();
-    if (!ok) throw InputError(path, "", "cannot read the mesh (malformed or truncated " + ext.substr(1) + ")");
+    if (!ok)
+        throw InputError(path, "", "cannot read the mesh (malformed or truncated " + ext.substr(1) + ")");
     TriangleMesh out;
     out.vertices.resize(static_cast<Eigen::Index>(mesh.n_vertices()), 3);
     for (const auto& v : mesh.vertices()) {

@@ -8,8 +8,8 @@ namespace gh::body {
 namespace {
 
 // Rows of a (N,D) or (D,) array, each of width D; `n` is the pose count (0 while still unknown).
-std::vector<std::vector<double>> Rows(const io::Npz& npz, const std::string& key, const std::vector<int64_t>& widths,
-                                      const std::string& what) {
+std::vector<std::vector<double>> Rows(const io::Npz& npz, const std::string& key,
+                                      const std::vector<int64_t>& widths, const std::string& what) {
     const io::Array& a = npz.Get(key);
     bool ok = false;
     int64_t width = 0, count = 0;
@@ -24,7 +24,8 @@ std::vector<std::vector<double>> Rows(const io::Npz& npz, const std::string& key
     }
     std::vector<double> flat = npz.GetDoubles(key);
     std::vector<std::vector<double>> rows(count);
-    for (int64_t i = 0; i < count; ++i) rows[i].assign(flat.begin() + i * width, flat.begin() + (i + 1) * width);
+    for (int64_t i = 0; i < count; ++i)
+        rows[i].assign(flat.begin() + i * width, flat.begin() + (i + 1) * width);
     return rows;
 }
 
@@ -41,8 +42,9 @@ std::vector<BodyPose> PosesFromNpz(const io::Npz& npz) {
     // A single betas / trans row applies to every pose (AMASS stores one shape per sequence).
     auto check_count = [&](const std::vector<std::vector<double>>& rows, const char* key) {
         if (!rows.empty() && rows.size() != 1 && static_cast<int64_t>(rows.size()) != n) {
-            throw InputError(npz.source(), std::string("key '") + key + "'",
-                             "has " + std::to_string(rows.size()) + " rows for " + std::to_string(n) + " poses");
+            throw InputError(
+                npz.source(), std::string("key '") + key + "'",
+                "has " + std::to_string(rows.size()) + " rows for " + std::to_string(n) + " poses");
         }
     };
     check_count(betas, "betas");

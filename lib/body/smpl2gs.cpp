@@ -30,9 +30,11 @@ void Smpl2gsOptions::Check() const {
     }
     if (gaussians.sh_degree < 0 || gaussians.sh_degree > 3) throw UsageError("--sh-degree must be 0..3");
     if (!(gaussians.opacity > 0 && gaussians.opacity < 1)) throw UsageError("--opacity must lie in (0, 1)");
-    if (!(gaussians.flatness > 0 && gaussians.flatness <= 1)) throw UsageError("--flatness must lie in (0, 1]");
+    if (!(gaussians.flatness > 0 && gaussians.flatness <= 1))
+        throw UsageError("--flatness must lie in (0, 1]");
     if (output.empty()) throw UsageError("-o must name a file or '-'");
-    if (mesh_out == "-") throw UsageError("--mesh-out cannot be stdout; stdout carries the Gaussians with -o -");
+    if (mesh_out == "-")
+        throw UsageError("--mesh-out cannot be stdout; stdout carries the Gaussians with -o -");
     if (!mesh_out.empty() && mesh_out == output) throw UsageError("--mesh-out and -o name the same file");
 }
 
@@ -46,7 +48,8 @@ Smpl2gsResult RunSmpl2gs(const Smpl2gsOptions& o) {
     const std::string body_path = ResolveBodyModelPath(o.body_path);
     BodyModel model = LoadBodyModel(body_path);
     cli::Verbose("body model " + body_path + ": " + std::to_string(model.num_vertices()) + " vertices, " +
-                 std::to_string(model.num_faces()) + " faces, " + std::to_string(model.num_joints()) + " joints");
+                 std::to_string(model.num_faces()) + " faces, " + std::to_string(model.num_joints()) +
+                 " joints");
 
     BodyPose pose;
     std::string text;
@@ -78,7 +81,8 @@ Smpl2gsResult RunSmpl2gs(const Smpl2gsOptions& o) {
     cloud.comments = {
         "generator " + cli::VersionString("smpl2gs"),
         OneLine("body " + body_path),
-        OneLine("pose " + (o.pose_path.empty() ? std::string("rest") : o.pose_path + " index " + std::to_string(o.index))),
+        OneLine("pose " + (o.pose_path.empty() ? std::string("rest")
+                                               : o.pose_path + " index " + std::to_string(o.index))),
         std::string(center) + " (subtracted from the posed body; the binding refers to the uncentred body)",
         std::string("mode ") + (o.gaussians.mode == GaussianMode::kVertex ? "vertex" : "surface"),
     };

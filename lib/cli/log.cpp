@@ -76,17 +76,18 @@ struct Progress::State {
         double eta = rate > 0 ? (total - d) / rate : NAN;
         double frac = total > 0 ? static_cast<double>(d) / total : 1.0;
         char tail[160];
-        std::snprintf(tail, sizeof(tail), " %3d%% %lld/%lld %.1f %s/s elapsed %s eta %s", static_cast<int>(frac * 100),
-                      static_cast<long long>(d), static_cast<long long>(total), rate, unit.c_str(),
-                      FormatDuration(elapsed).c_str(), final_line ? "00:00" : FormatDuration(eta).c_str());
+        std::snprintf(tail, sizeof(tail), " %3d%% %lld/%lld %.1f %s/s elapsed %s eta %s",
+                      static_cast<int>(frac * 100), static_cast<long long>(d), static_cast<long long>(total),
+                      rate, unit.c_str(), FormatDuration(elapsed).c_str(),
+                      final_line ? "00:00" : FormatDuration(eta).c_str());
         std::lock_guard<std::mutex> lock(g_log_mutex);
         if (tty) {
             const int width = 28;
             int filled = static_cast<int>(frac * width);
             std::string bar(static_cast<size_t>(filled), '#');
             bar.append(static_cast<size_t>(width - filled), '.');
-            std::cerr << "\r" << g_tool << ": " << label << " [" << bar << "]" << tail << (final_line ? "\n" : "")
-                      << std::flush;
+            std::cerr << "\r" << g_tool << ": " << label << " [" << bar << "]" << tail
+                      << (final_line ? "\n" : "") << std::flush;
         } else {
             std::cerr << g_tool << ": " << label << tail << "\n" << std::flush;
         }

@@ -18,7 +18,8 @@ Tool::Tool(std::string name, std::string description, bool stochastic)
         ->check(CLI::Range(0, 4096))
         ->capture_default_str();
     if (stochastic) {
-        app_->add_option("--seed", common_.seed, "Random seed; results are reproducible per seed and thread count")
+        app_->add_option("--seed", common_.seed,
+                         "Random seed; results are reproducible per seed and thread count")
             ->capture_default_str();
     }
     app_->get_formatter()->column_width(34);
@@ -44,7 +45,8 @@ int Tool::Run(int argc, char** argv, const std::function<void()>& body) {
         std::cerr << name_ << ": " << e.what() << " (see " << name_ << " --help)" << std::endl;
         return 2;
     }
-    common_.verbosity = quiet_ ? Verbosity::kQuiet : (verbose_ > 0 ? Verbosity::kVerbose : Verbosity::kNormal);
+    common_.verbosity =
+        quiet_ ? Verbosity::kQuiet : (verbose_ > 0 ? Verbosity::kVerbose : Verbosity::kNormal);
     SetLogContext(name_, common_.verbosity);
     if (common_.verbosity == Verbosity::kVerbose) {
         Verbose("options:\n" + app_->config_to_str(true, false));

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
-
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -16,8 +15,8 @@ namespace gh::cli {
 
 struct CommonOptions {
     Verbosity verbosity = Verbosity::kNormal;
-    int threads = 0;     // 0 = every core
-    uint64_t seed = 0;   // only registered for stochastic tools
+    int threads = 0;    // 0 = every core
+    uint64_t seed = 0;  // only registered for stochastic tools
 };
 
 class Tool {

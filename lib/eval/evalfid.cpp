@@ -30,8 +30,9 @@ FidResult Fid(const RowMatrixXd& a, const RowMatrixXd& b, const std::string& wha
     const Moments ma = ComputeMoments(a), mb = ComputeMoments(b);
     const FidResult r = FrechetDistance(ma, mb);
     cli::Verbose(what + ": tr √(Σ1 Σ2) from " +
-                 (r.singular_values ? std::string("the singular values of B2ᵀ B1")
-                                    : std::string("the eigenvalues of Mᵀ M (error estimate below 1e-9 of the FID)")));
+                 (r.singular_values
+                      ? std::string("the singular values of B2ᵀ B1")
+                      : std::string("the eigenvalues of Mᵀ M (error estimate below 1e-9 of the FID)")));
     if (r.regularised) {
         cli::Warn(what + ": " + std::to_string(std::min(a.rows(), b.rows())) + " samples for " +
                   std::to_string(a.cols()) +

@@ -2,16 +2,15 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/partitioner.h>
 #include <tbb/parallel_invoke.h>
+#include <tbb/partitioner.h>
 
 #include <Eigen/Eigenvalues>
-
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <memory>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -83,8 +82,8 @@ void PackStrips(const double* x, int64_t kc, int64_t d, const double* mean, int6
 
 // The lower triangle of (X − 1 meanᵀ)ᵀ (X − 1 meanᵀ) for row-major X (n×d; mean may be null). Each panel of
 // kPanelRows centred rows is packed once into the kernel's strips, then the lower triangle's row blocks take
-// their rank-kc update in parallel; every entry sums its rows in one fixed order (panels in turn, rows in turn
-// inside the register tile), so the bits do not depend on the thread count.
+// their rank-kc update in parallel; every entry sums its rows in one fixed order (panels in turn, rows in
+// turn inside the register tile), so the bits do not depend on the thread count.
 Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* mean) {
     const kernels::Table& k = kernels::Best();
     const int64_t strip = k.gram_strip, tile = k.gram_tile_rows;
@@ -93,12 +92,14 @@ Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* m
     std::vector<int64_t> edges{0};
     for (int64_t p = 1; p <= kGramPieces; ++p) {
         const double at = static_cast<double>(d) * std::sqrt(static_cast<double>(p) / kGramPieces);
-        const int64_t e = p == kGramPieces ? d : std::min(d, (static_cast<int64_t>(at) + tile / 2) / tile * tile);
+        const int64_t e =
+            p == kGramPieces ? d : std::min(d, (static_cast<int64_t>(at) + tile / 2) / tile * tile);
         if (e > edges.back()) edges.push_back(e);
     }
     const int64_t pieces = static_cast<int64_t>(edges.size()) - 1;
     std::unique_ptr<double, decltype(&std::free)> packed(
-        static_cast<double*>(std::aligned_alloc(64, static_cast<size_t>(padded * kPanelRows) * sizeof(double))),
+        static_cast<double*>(
+            std::aligned_alloc(64, static_cast<size_t>(padded * kPanelRows) * sizeof(double))),
         &std::free);
     if (!packed) throw Error("FID: out of memory for a " + std::to_string(d) + "-wide panel");
     Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(d, d);
@@ -109,13 +110,20 @@ Eigen::MatrixXd GramLower(const double* x, int64_t n, int64_t d, const double* m
             const int64_t first = Edge(padded / strip, piece, kPackPieces);
             const int64_t last = Edge(padded / strip, piece + 1, kPackPieces);
             switch (strip) {
-                case 8: PackStrips<8>(x + r0 * d, kc, d, mean, first, last, p); break;
-                case 4: PackStrips<4>(x + r0 * d, kc, d, mean, first, last, p); break;
-                default: PackStrips<2>(x + r0 * d, kc, d, mean, first, last, p); break;
+                case 8:
+                    PackStrips<8>(x + r0 * d, kc, d, mean, first, last, p);
+                    break;
+                case 4:
+                    PackStrips<4>(x + r0 * d, kc, d, mean, first, last, p);
+                    break;
+                default:
+                    PackStrips<2>(x + r0 * d, kc, d, mean, first, last, p);
+                    break;
             }
         });
         ForEachPiece(pieces, [&](int64_t b) {
-            k.gram_panel(p, kc, d, edges[static_cast<size_t>(b)], edges[static_cast<size_t>(b) + 1], acc.data());
+            k.gram_panel(p, kc, d, edges[static_cast<size_t>(b)], edges[static_cast<size_t>(b) + 1],
+                         acc.data());
         });
     }
     return acc;
@@ -181,7 +189,8 @@ Eigen::VectorXd SymmetricEigenvalues(Eigen::MatrixXd a) {
     const int64_t n = a.rows();
     Eigen::VectorXd values(n);
     if (n < kBlockedTridiagonalFromDim) {
-        if (!k.symmetric_eigenvalues(a.data(), n, values.data())) throw Error("FID: eigenvalue solver failed");
+        if (!k.symmetric_eigenvalues(a.data(), n, values.data()))
+            throw Error("FID: eigenvalue solver failed");
         return values;
     }
     const int64_t nb = kTridiagonalPanel;
@@ -221,10 +230,11 @@ Eigen::VectorXd SymmetricEigenvalues(Eigen::MatrixXd a) {
                 ForEachPiece(kSymvPieces, [&](int64_t p) {
                     // Equal-area pieces of the trailing triangle: column c0 = m (1 − √(1 − p/P)).
                     const auto edge = [&](int64_t q) {
-                        return q == kSymvPieces ? m
-                                                : static_cast<int64_t>(static_cast<double>(m) *
-                                                                       (1.0 - std::sqrt(1.0 - static_cast<double>(q) /
-                                                                                                  kSymvPieces)));
+                        return q == kSymvPieces
+                                   ? m
+                                   : static_cast<int64_t>(
+                                         static_cast<double>(m) *
+                                         (1.0 - std::sqrt(1.0 - static_cast<double>(q) / kSymvPieces)));
                     };
                     k.symv_columns(trailing, n, m, x.data(), edge(p), edge(p + 1), partial.col(p).data());
                 });
@@ -257,8 +267,8 @@ Eigen::VectorXd SymmetricEigenvalues(Eigen::MatrixXd a) {
     return es.eigenvalues();
 }
 
-// The Householder vector of x in place (LAPACK dlarfg): returns τ and sets *beta, so that (I − τ u uᵀ) x = β e1
-// with u = x after the call (u[0] = 1).
+// The Householder vector of x in place (LAPACK dlarfg): returns τ and sets *beta, so that (I − τ u uᵀ) x = β
+// e1 with u = x after the call (u[0] = 1).
 template <class Segment>
 double Householder(Segment x, double* beta) {
     const int64_t m = x.size();
@@ -283,7 +293,8 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
     const int64_t n = input.rows();
     Eigen::VectorXd values(n);
     if (n < kBlockedTridiagonalFromDim) {
-        if (!k.singular_values(input.data(), n, values.data())) throw Error("FID: singular value solver failed");
+        if (!k.singular_values(input.data(), n, values.data()))
+            throw Error("FID: singular value solver failed");
         return values;
     }
     const double scale = input.cwiseAbs().maxCoeff();
@@ -320,7 +331,8 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
             const double* right = a.data() + (i + 1) * n + i;  // A[i:, i+1:]
             const int64_t pieces = c * m < kParallelProductFrom ? 1 : kSymvPieces;
             ForEachPiece(pieces, [&](int64_t p) {
-                k.gemv_t_columns(right, n, m, ui.data(), Edge(c, p, pieces), Edge(c, p + 1, pieces), yi.data());
+                k.gemv_t_columns(right, n, m, ui.data(), Edge(c, p, pieces), Edge(c, p + 1, pieces),
+                                 yi.data());
             });
             if (ii > 0) {
                 const Eigen::VectorXd uu = u.block(i, 0, m, ii).transpose() * ui;
@@ -355,8 +367,8 @@ Eigen::VectorXd SingularValues(const Eigen::MatrixXd& input) {
         if (m <= 0) continue;
         const int64_t tasks = (m + kColsPerTask - 1) / kColsPerTask;
         ForEachPiece(tasks, [&](int64_t task) {
-            k.rank2k_columns(a.data() + s * n + s, n, m, u.data() + s, y.data() + s, x.data() + s, v.data() + s, n,
-                             b, task * kColsPerTask, std::min(m, (task + 1) * kColsPerTask));
+            k.rank2k_columns(a.data() + s * n + s, n, m, u.data() + s, y.data() + s, x.data() + s,
+                             v.data() + s, n, b, task * kColsPerTask, std::min(m, (task + 1) * kColsPerTask));
         });
     }
     Eigen::VectorXd gk_diag = Eigen::VectorXd::Zero(2 * n), gk_sub(2 * n - 1);
@@ -399,8 +411,8 @@ double ImaginaryPart(const Eigen::MatrixXd& s, const Eigen::MatrixXd& b) {
     c = 0.5 * (c + c.transpose()).eval();
     Eigen::VectorXd mu(d);
     if (!k.symmetric_eigenvalues(c.data(), d, mu.data())) throw Error("FID: eigenvalue solver failed");
-    const double floor = 64.0 * static_cast<double>(d) * std::numeric_limits<double>::epsilon() *
-                         mu.cwiseAbs().maxCoeff();
+    const double floor =
+        64.0 * static_cast<double>(d) * std::numeric_limits<double>::epsilon() * mu.cwiseAbs().maxCoeff();
     return mu.minCoeff() < -floor ? std::sqrt(-mu.minCoeff()) : 0.0;
 }
 
@@ -411,7 +423,9 @@ double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd
     Factor f1, f2;
     tbb::parallel_invoke([&] { f1 = FactorCovariance(sigma1); }, [&] { f2 = FactorCovariance(sigma2); });
     if (imaginary) {
-        *imaginary = f2.negative ? ImaginaryPart(sigma2, f1.b) : f1.negative ? ImaginaryPart(sigma1, f2.b) : 0.0;
+        *imaginary = f2.negative   ? ImaginaryPart(sigma2, f1.b)
+                     : f1.negative ? ImaginaryPart(sigma1, f2.b)
+                                   : 0.0;
     }
     // Mᵀ = B1ᵀ B2 in column-major storage is M = B2ᵀ B1 row-major: the rows the Gram kernel takes for Mᵀ M.
     const Eigen::MatrixXd mt = ProductTn(f1.b, f2.b, f1.lower);
@@ -423,8 +437,8 @@ double TraceSqrtProductImpl(const Eigen::MatrixXd& sigma1, const Eigen::MatrixXd
             if (used_singular_values) *used_singular_values = false;
             return trace;
         }
-        // An eigenvalue μ of C carries an error of about δ = ε‖C‖ (backward-stable solver), so √μ is off by up
-        // to min(√δ, δ/√μ): keep this path only when the sum of those is far below the FID.
+        // An eigenvalue μ of C carries an error of about δ = ε‖C‖ (backward-stable solver), so √μ is off by
+        // up to min(√δ, δ/√μ): keep this path only when the sum of those is far below the FID.
         const double delta = 4.0 * std::numeric_limits<double>::epsilon() * mu.cwiseAbs().maxCoeff();
         double error = 0;
         for (int64_t i = 0; i < d; ++i) {

@@ -25,7 +25,7 @@ struct FidResult {
     double mean_term = 0;      // ‖μ1 − μ2‖²
     double trace_sqrt = 0;     // tr √(Σ1 Σ2) (of the regularised covariances when regularised)
     bool regularised = false;  // 1e-6·I was added to both covariances
-    double imaginary = 0;  // √(−λ_min) of Σ1 Σ2 when λ_min < 0: the reference's imaginary part
+    double imaginary = 0;      // √(−λ_min) of Σ1 Σ2 when λ_min < 0: the reference's imaginary part
     bool singular_values = false;  // tr √ came from the singular values of B2ᵀ B1 (SqrtMethod)
 };
 
@@ -35,7 +35,7 @@ enum class SqrtMethod {
     // kFastPathTolerance of the FID, else kSingularValues.
     kAuto,
     kSingularValues,  // Σ σ_i(M): absolute error ≈ ε‖M‖ = ε‖Σ‖, the accurate path
-    kEigenvalues,     // Σ √μ_i over the eigenvalues of C = Mᵀ M: error ≈ ε‖C‖ / √μ_i, the fast path
+    kEigenvalues,  // Σ √μ_i over the eigenvalues of C = Mᵀ M: error ≈ ε‖C‖ / √μ_i, the fast path
 };
 constexpr int64_t kExactUpToDim = 512;
 constexpr double kFastPathTolerance = 1e-9;

@@ -27,10 +27,11 @@ struct Table {
     // Eigenvalues (ascending) of the symmetric d×d `a`; false when the solver did not converge.
     bool (*symmetric_eigenvalues)(const double* a, int64_t d, double* values);
     // The two halves of a blocked Householder tridiagonalisation's work on a symmetric m×m matrix A (lower
-    // triangle, column-major, leading dimension lda). symv_columns: y += A[:, c0:c1]-part of A·v, i.e. for each
-    // column c in [c0, c1), y[c] += A[c:, c]·v[c:] and y[c+1:] += A[c+1:, c]·v[c] (partial products that sum
-    // to A·v over a split of the columns). syr2k_columns: A[c0:, c0:c1] −= V[c0:] W[c0:c1]ᵀ + W[c0:] V[c0:c1]ᵀ
-    // for m×k V, W (leading dimension ldvw); entries above the diagonal inside the block are written too.
+    // triangle, column-major, leading dimension lda). symv_columns: y += A[:, c0:c1]-part of A·v, i.e. for
+    // each column c in [c0, c1), y[c] += A[c:, c]·v[c:] and y[c+1:] += A[c+1:, c]·v[c] (partial products that
+    // sum to A·v over a split of the columns). syr2k_columns: A[c0:, c0:c1] −= V[c0:] W[c0:c1]ᵀ + W[c0:]
+    // V[c0:c1]ᵀ for m×k V, W (leading dimension ldvw); entries above the diagonal inside the block are
+    // written too.
     void (*symv_columns)(const double* a, int64_t lda, int64_t m, const double* v, int64_t c0, int64_t c1,
                          double* y);
     void (*syr2k_columns)(double* a, int64_t lda, int64_t m, const double* v, const double* w, int64_t ldvw,
@@ -39,8 +40,8 @@ struct Table {
     // gemv_t_columns: y[c] = A[0:rows, c]·x for c in [c0, c1); gemv_n_rows: y[r0:r1] = A[r0:r1, 0:cols]·x;
     // rank2k_columns: A[0:rows, c0:c1] −= P1 Q1[c0:c1]ᵀ + P2 Q2[c0:c1]ᵀ for rows×k P1, P2 and Q1, Q2 whose
     // rows c0…c1 are used (all four with leading dimension ld).
-    void (*gemv_t_columns)(const double* a, int64_t lda, int64_t rows, const double* x, int64_t c0, int64_t c1,
-                           double* y);
+    void (*gemv_t_columns)(const double* a, int64_t lda, int64_t rows, const double* x, int64_t c0,
+                           int64_t c1, double* y);
     void (*gemv_n_rows)(const double* a, int64_t lda, int64_t cols, const double* x, int64_t r0, int64_t r1,
                         double* y);
     void (*rank2k_columns)(double* a, int64_t lda, int64_t rows, const double* p1, const double* q1,
@@ -51,8 +52,8 @@ struct Table {
     // The lower Cholesky factor L of the symmetric d×d `a` (zeros above the diagonal); false unless `a` is
     // numerically positive definite.
     bool (*cholesky)(const double* a, int64_t d, double* l);
-    // A factor B (d×d) with B Bᵀ = `a` up to rounding for a symmetric positive semi-definite `a`, by LDLᵀ with
-    // diagonal pivoting (B = Pᵀ L √D, pivots below zero clamped); the smallest and largest pivot go to
+    // A factor B (d×d) with B Bᵀ = `a` up to rounding for a symmetric positive semi-definite `a`, by LDLᵀ
+    // with diagonal pivoting (B = Pᵀ L √D, pivots below zero clamped); the smallest and largest pivot go to
     // `min_pivot`, `max_pivot` (a clearly negative pivot means `a` is not PSD).
     void (*semidefinite_factor)(const double* a, int64_t d, double* b, double* min_pivot, double* max_pivot);
 };

@@ -30,7 +30,8 @@ using ColMap = Eigen::Map<const Eigen::MatrixXd>;
 using OutMap = Eigen::Map<Eigen::MatrixXd>;
 
 // Register tile of the Gram kernel: kMr vectors of kLanes rows × kNr columns of accumulators (24×8 in 24 zmm
-// registers, 12×4 in 12 ymm, 4×4 in 8 xmm), fed by one vector load per kLanes rows and one broadcast per column.
+// registers, 12×4 in 12 ymm, 4×4 in 8 xmm), fed by one vector load per kLanes rows and one broadcast per
+// column.
 #if defined(__AVX512F__)
 constexpr int kLanes = 8, kMr = 3, kNr = 8;
 #elif defined(__AVX2__)
@@ -43,7 +44,8 @@ constexpr int kTileRows = kMr * kLanes;
 typedef double Vec __attribute__((vector_size(kLanes * sizeof(double))));
 typedef double VecU __attribute__((vector_size(kLanes * sizeof(double)), aligned(sizeof(double))));
 
-// A broadcast straight from memory (a load-port µop; `Vec{} + x` would add a vaddsd and a shuffle per column).
+// A broadcast straight from memory (a load-port µop; `Vec{} + x` would add a vaddsd and a shuffle per
+// column).
 inline Vec Splat(const double* x) {
 #if defined(__AVX512F__)
     return (Vec)_mm512_set1_pd(*x);
@@ -64,8 +66,8 @@ inline Vec MulAdd(Vec a, Vec b, Vec c) {
 #endif
 }
 
-// acc[i : i+kTileRows, j : j+kNr] += Σ_r P[r, i…]ᵀ P[r, j…] over the kc packed rows; P's columns are stored in
-// strips of kLanes columns, each strip kc×kLanes contiguous (row r's kLanes values at r·kLanes).
+// acc[i : i+kTileRows, j : j+kNr] += Σ_r P[r, i…]ᵀ P[r, j…] over the kc packed rows; P's columns are stored
+// in strips of kLanes columns, each strip kc×kLanes contiguous (row r's kLanes values at r·kLanes).
 inline void GramTile(const double* packed, int64_t kc, int64_t d, int64_t i, int64_t j, double* acc) {
     const int64_t strip = kc * kLanes;
     const double* a = packed + (i / kLanes) * strip;
@@ -91,7 +93,8 @@ inline void GramTile(const double* packed, int64_t kc, int64_t d, int64_t i, int
     }
     for (int n = 0; n < kNr && j + n < d; ++n) {
         for (int m = 0; m < kMr; ++m) {
-            for (int l = 0; l < kLanes && i + m * kLanes + l < d; ++l) acc[(j + n) * d + i + m * kLanes + l] += c[m][n][l];
+            for (int l = 0; l < kLanes && i + m * kLanes + l < d; ++l)
+                acc[(j + n) * d + i + m * kLanes + l] += c[m][n][l];
         }
     }
 }
@@ -119,7 +122,8 @@ void ProductTn(const double* a, const double* b, int64_t d, int64_t c0, int64_t 
     }
 }
 
-void SymvColumns(const double* a, int64_t lda, int64_t m, const double* v, int64_t c0, int64_t c1, double* y) {
+void SymvColumns(const double* a, int64_t lda, int64_t m, const double* v, int64_t c0, int64_t c1,
+                 double* y) {
     const Eigen::Map<const Eigen::VectorXd> vm(v, static_cast<Index>(m));
     Eigen::Map<Eigen::VectorXd> ym(y, static_cast<Index>(m));
     for (int64_t c = c0; c < c1; ++c) {
@@ -130,14 +134,15 @@ void SymvColumns(const double* a, int64_t lda, int64_t m, const double* v, int64
     }
 }
 
-void Syr2kColumns(double* a, int64_t lda, int64_t m, const double* v, const double* w, int64_t ldvw, int64_t k,
-                  int64_t c0, int64_t c1) {
+void Syr2kColumns(double* a, int64_t lda, int64_t m, const double* v, const double* w, int64_t ldvw,
+                  int64_t k, int64_t c0, int64_t c1) {
     using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
     const Strided vm(v, static_cast<Index>(m), static_cast<Index>(k), Eigen::OuterStride<>(ldvw));
     const Strided wm(w, static_cast<Index>(m), static_cast<Index>(k), Eigen::OuterStride<>(ldvw));
     Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> am(a, static_cast<Index>(m), static_cast<Index>(m),
-                                                           Eigen::OuterStride<>(lda));
-    const Index r = static_cast<Index>(c0), rows = static_cast<Index>(m - c0), cols = static_cast<Index>(c1 - c0);
+                                                            Eigen::OuterStride<>(lda));
+    const Index r = static_cast<Index>(c0), rows = static_cast<Index>(m - c0),
+                cols = static_cast<Index>(c1 - c0);
     auto block = am.block(r, r, rows, cols);
     block.noalias() -= vm.middleRows(r, rows) * wm.middleRows(r, cols).transpose();
     block.noalias() -= wm.middleRows(r, rows) * vm.middleRows(r, cols).transpose();
@@ -151,7 +156,8 @@ void GemvTColumns(const double* a, int64_t lda, int64_t rows, const double* x, i
     }
 }
 
-void GemvNRows(const double* a, int64_t lda, int64_t cols, const double* x, int64_t r0, int64_t r1, double* y) {
+void GemvNRows(const double* a, int64_t lda, int64_t cols, const double* x, int64_t r0, int64_t r1,
+               double* y) {
     Eigen::Map<Eigen::VectorXd> ym(y + r0, static_cast<Index>(r1 - r0));
     ym.setZero();
     for (int64_t c = 0; c < cols; ++c) {
@@ -164,8 +170,10 @@ void Rank2kColumns(double* a, int64_t lda, int64_t rows, const double* p1, const
     using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
     const Index r = static_cast<Index>(rows), nk = static_cast<Index>(k), cols = static_cast<Index>(c1 - c0);
     const Strided p1m(p1, r, nk, Eigen::OuterStride<>(ld)), p2m(p2, r, nk, Eigen::OuterStride<>(ld));
-    const Strided q1m(q1 + c0, cols, nk, Eigen::OuterStride<>(ld)), q2m(q2 + c0, cols, nk, Eigen::OuterStride<>(ld));
-    Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(a + c0 * lda, r, cols, Eigen::OuterStride<>(lda));
+    const Strided q1m(q1 + c0, cols, nk, Eigen::OuterStride<>(ld)),
+        q2m(q2 + c0, cols, nk, Eigen::OuterStride<>(ld));
+    Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(a + c0 * lda, r, cols,
+                                                               Eigen::OuterStride<>(lda));
     block.noalias() -= p1m * q1m.transpose();
     block.noalias() -= p2m * q2m.transpose();
 }
@@ -229,10 +237,10 @@ void SemidefiniteFactor(const double* a, int64_t d, double* b, double* min_pivot
 }  // namespace
 
 const Table& GH_FID_TABLE() {
-    static const Table table{GH_FID_ISA_NAME, kLanes,         kTileRows,           kNr,
-                             GramPanel,       ProductTn,      SymmetricEigenvalues, SymvColumns,
-                             Syr2kColumns,    GemvTColumns,   GemvNRows,           Rank2kColumns,
-                             SingularValues,  Cholesky,       SemidefiniteFactor};
+    static const Table table{
+        GH_FID_ISA_NAME,      kLanes,      kTileRows,         kNr,          GramPanel, ProductTn,
+        SymmetricEigenvalues, SymvColumns, Syr2kColumns,      GemvTColumns, GemvNRows, Rank2kColumns,
+        SingularValues,       Cholesky,    SemidefiniteFactor};
     return table;
 }
 

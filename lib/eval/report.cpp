@@ -1,5 +1,7 @@
 #include "eval/report.h"
 
+#include <zlib.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -7,8 +9,6 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <vector>
-
-#include <zlib.h>
 
 #include "io/error.h"
 
@@ -32,8 +32,8 @@ void PutChunk(std::string& out, const char* type, const std::string& body) {
     PutBigEndian(out, static_cast<uint32_t>(body.size()));
     const std::string typed = std::string(type, 4) + body;
     out += typed;
-    PutBigEndian(out, static_cast<uint32_t>(
-                          crc32(0, reinterpret_cast<const Bytef*>(typed.data()), static_cast<uInt>(typed.size()))));
+    PutBigEndian(out, static_cast<uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(typed.data()),
+                                                  static_cast<uInt>(typed.size()))));
 }
 
 // An 8-bit RGB PNG (signature, IHDR, one zlib IDAT of unfiltered scanlines, IEND) of a BGR image. Written

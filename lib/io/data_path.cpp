@@ -52,7 +52,8 @@ std::string ResolveDataPath(const std::string& explicit_path, const DataLookup& 
         return env;
     }
     std::vector<std::string> tried;
-    if (const std::string data = Env("GH_DATA_DIR"); !data.empty()) tried.push_back(data + "/" + lookup.relative);
+    if (const std::string data = Env("GH_DATA_DIR"); !data.empty())
+        tried.push_back(data + "/" + lookup.relative);
     tried.push_back(std::string(GH_DEFAULT_DATA_DIR) + "/" + lookup.relative);
     for (const auto& path : tried) {
         if (Usable(path, lookup)) return path;

@@ -13,6 +13,9 @@ std::string Compose(const std::string& file, const std::string& field, const std
 }  // namespace
 
 InputError::InputError(std::string file, std::string field, const std::string& message)
-    : Error(Compose(file, field, message)), file_(std::move(file)), field_(std::move(field)), message_(message) {}
+    : Error(Compose(file, field, message)),
+      file_(std::move(file)),
+      field_(std::move(field)),
+      message_(message) {}
 
 }  // namespace gh

@@ -43,7 +43,8 @@ std::string ReadFileBytes(const std::string& path) {
         return data;
     }
     std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "is a directory, expected a file");
+    if (std::filesystem::is_directory(path, ec))
+        throw InputError(path, "", "is a directory, expected a file");
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) throw InputError(path, "", std::string("cannot open: ") + std::strerror(errno));
     std::string data;
@@ -69,7 +70,8 @@ void WriteFileAtomic(const std::string& path, std::string_view bytes) {
 }
 
 TempFile::TempFile(std::string path, const std::string& suffix) : path_(std::move(path)) {
-    temp_ = ParentDir(path_) + "/." + std::filesystem::path(path_).filename().string() + ".tmpXXXXXX" + suffix;
+    temp_ =
+        ParentDir(path_) + "/." + std::filesystem::path(path_).filename().string() + ".tmpXXXXXX" + suffix;
     fd_ = ::mkstemps(temp_.data(), static_cast<int>(suffix.size()));
     if (fd_ < 0) throw Error(path_ + ": cannot write: " + std::strerror(errno));
 }
@@ -106,10 +108,13 @@ AtomicFile::~AtomicFile() = default;
 void AtomicFile::CheckWritable() const {
     if (IsStdStream(path_)) return;
     std::error_code ec;
-    if (std::filesystem::is_directory(path_, ec)) throw Error(path_ + ": is a directory, expected a file name");
+    if (std::filesystem::is_directory(path_, ec))
+        throw Error(path_ + ": is a directory, expected a file name");
     std::string dir = ParentDir(path_);
-    if (!std::filesystem::is_directory(dir, ec)) throw Error(path_ + ": cannot write: folder '" + dir + "' does not exist");
-    if (::access(dir.c_str(), W_OK) != 0) throw Error(path_ + ": cannot write: folder '" + dir + "' is not writable");
+    if (!std::filesystem::is_directory(dir, ec))
+        throw Error(path_ + ": cannot write: folder '" + dir + "' does not exist");
+    if (::access(dir.c_str(), W_OK) != 0)
+        throw Error(path_ + ": cannot write: folder '" + dir + "' is not writable");
 }
 
 void AtomicFile::Commit() {
@@ -131,7 +136,8 @@ StagedFolder::StagedFolder(const std::string& folder) : folder_(folder) {
     target_ = fs::path(folder).lexically_normal();
     if (target_.filename().empty() && target_.has_parent_path()) target_ = target_.parent_path();  // "out/"
     std::error_code ec;
-    if (fs::exists(target_, ec) && !fs::is_directory(target_, ec)) throw Error(folder + ": exists and is not a folder");
+    if (fs::exists(target_, ec) && !fs::is_directory(target_, ec))
+        throw Error(folder + ": exists and is not a folder");
     target_exists_ = fs::is_directory(target_, ec);
     // A new folder is staged beside it and renamed into place; an existing one holds its own stage, so
     // every rename stays on one file system.
@@ -156,9 +162,9 @@ StagedFolder::StagedFolder(const std::string& folder) : folder_(folder) {
             throw Error(folder + ": cannot write: '" + where.string() + "' is not a folder");
         }
     }
-    std::string tmpl = (where / ("." + (target_exists_ ? std::string("stage") : target_.filename().string()) +
-                                 ".tmpXXXXXX"))
-                           .string();
+    std::string tmpl =
+        (where / ("." + (target_exists_ ? std::string("stage") : target_.filename().string()) + ".tmpXXXXXX"))
+            .string();
     if (!::mkdtemp(tmpl.data())) {
         const int err = errno;
         RemoveCreatedParents();
@@ -176,7 +182,8 @@ StagedFolder::~StagedFolder() {
 
 void StagedFolder::RemoveCreatedParents() {
     std::error_code ec;
-    for (auto it = created_.rbegin(); it != created_.rend(); ++it) std::filesystem::remove(*it, ec);  // if empty
+    for (auto it = created_.rbegin(); it != created_.rend(); ++it)
+        std::filesystem::remove(*it, ec);  // if empty
     created_.clear();
 }
 
@@ -233,7 +240,8 @@ void StagedFolder::Publish() {
                 std::error_code undo;
                 fs::rename(it->second, it->first, undo);
             }
-            throw Error(dest.string() + ": cannot write: " + e.message() + " (the folder was left as it was)");
+            throw Error(dest.string() + ": cannot write: " + e.message() +
+                        " (the folder was left as it was)");
         }
     }
     fs::remove_all(stage_, ec);

@@ -36,7 +36,7 @@ struct GaussianCloud {
     std::vector<float> log_scales;  // N×3
     std::vector<float> quats;       // N×4, w,x,y,z
     GaussianBinding binding;
-    PlyElement extras;              // any further vertex properties, carried through a round trip
+    PlyElement extras;  // any further vertex properties, carried through a round trip
     std::vector<std::string> comments;
 
     int64_t size() const { return static_cast<int64_t>(opacities.size()); }
@@ -46,8 +46,8 @@ struct GaussianCloud {
 };
 
 // Reads the layout from any PLY (any property order, ascii or big-endian, unknown extras kept in `extras`).
-// Infers the SH degree from the f_rest count (0/9/24/45). Rejects non-finite values, a wrong f_rest count and a
-// zero quaternion with an InputError naming the file, the property and the first bad row.
+// Infers the SH degree from the f_rest count (0/9/24/45). Rejects non-finite values, a wrong f_rest count and
+// a zero quaternion with an InputError naming the file, the property and the first bad row.
 GaussianCloud GaussianCloudFromPly(const PlyFile& ply);
 GaussianCloud ReadGaussianPly(const std::string& path);  // "-" = stdin
 // Builds the PLY in the exact INRIA order (normals zero), binding extras, then `extras`.

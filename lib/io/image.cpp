@@ -162,12 +162,14 @@ RgbImage ReadRgbImage(const std::string& path) {
     const std::string bytes = ReadFileBytes(path);
     cv::Mat img;
     try {
-        img = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())),
-                           cv::IMREAD_ANYDEPTH | cv::IMREAD_COLOR);
+        img =
+            cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())),
+                         cv::IMREAD_ANYDEPTH | cv::IMREAD_COLOR);
     } catch (const cv::Exception& e) {
         throw InputError(path, "", "cannot decode the image: " + e.err);
     }
-    if (img.empty()) throw InputError(path, "", "cannot decode the image (not a PNG/JPEG/… file, or truncated)");
+    if (img.empty())
+        throw InputError(path, "", "cannot decode the image (not a PNG/JPEG/… file, or truncated)");
     const double max_code = img.depth() == CV_16U ? 65535.0 : 255.0;
     out.width = img.cols;
     out.height = img.rows;
@@ -176,7 +178,8 @@ RgbImage ReadRgbImage(const std::string& path) {
         for (int x = 0; x < img.cols; ++x) {
             float* q = &out.rgb[(size_t(y) * img.cols + x) * 3];
             for (int c = 0; c < 3; ++c) {
-                const double v = img.depth() == CV_16U ? img.at<cv::Vec3w>(y, x)[2 - c] : img.at<cv::Vec3b>(y, x)[2 - c];
+                const double v =
+                    img.depth() == CV_16U ? img.at<cv::Vec3w>(y, x)[2 - c] : img.at<cv::Vec3b>(y, x)[2 - c];
                 q[c] = static_cast<float>(v / max_code);  // OpenCV is BGR
             }
         }
@@ -204,8 +207,8 @@ Mp4Writer::Mp4Writer(std::string path, int width, int height, double fps) : impl
     m.file = std::make_unique<TempFile>(m.path, ".mp4");
     std::string why;
     try {
-        if (!m.writer.open(m.file->temp_path(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
-                           cv::Size(width, height), true)) {
+        if (!m.writer.open(m.file->temp_path(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'),
+                           fps, cv::Size(width, height), true)) {
             why = "OpenCV's FFmpeg backend with 'mp4v' is not available";
         }
     } catch (const cv::Exception& e) {

@@ -7,8 +7,8 @@
 #include <zlib.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -31,7 +31,6 @@ class UnsupportedDtype : public InputError {
   public:
     using InputError::InputError;
 };
-
 
 constexpr std::string_view kNpyMagic("\x93NUMPY", 6);
 constexpr size_t kNpyAlign = 64;  // numpy pads headers so the data is 64-byte aligned (mmap-friendly)
@@ -80,17 +79,22 @@ int64_t ItemSize(DType dtype, int64_t str_len) {
     switch (dtype) {
         case DType::kBool:
         case DType::kI1:
-        case DType::kU1: return 1;
+        case DType::kU1:
+            return 1;
         case DType::kI2:
         case DType::kU2:
-        case DType::kF2: return 2;
+        case DType::kF2:
+            return 2;
         case DType::kI4:
         case DType::kU4:
-        case DType::kF4: return 4;
+        case DType::kF4:
+            return 4;
         case DType::kI8:
         case DType::kU8:
-        case DType::kF8: return 8;
-        case DType::kUnicode: return 4 * str_len;
+        case DType::kF8:
+            return 8;
+        case DType::kUnicode:
+            return 4 * str_len;
     }
     return 0;
 }
@@ -594,38 +598,64 @@ std::vector<T> FiniteValues(const Array& a, const std::string& source, const std
 
 std::string DTypeDescr(DType dtype, int64_t str_len) {
     switch (dtype) {
-        case DType::kBool: return "|b1";
-        case DType::kI1: return "|i1";
-        case DType::kI2: return "<i2";
-        case DType::kI4: return "<i4";
-        case DType::kI8: return "<i8";
-        case DType::kU1: return "|u1";
-        case DType::kU2: return "<u2";
-        case DType::kU4: return "<u4";
-        case DType::kU8: return "<u8";
-        case DType::kF2: return "<f2";
-        case DType::kF4: return "<f4";
-        case DType::kF8: return "<f8";
-        case DType::kUnicode: return "<U" + std::to_string(str_len);
+        case DType::kBool:
+            return "|b1";
+        case DType::kI1:
+            return "|i1";
+        case DType::kI2:
+            return "<i2";
+        case DType::kI4:
+            return "<i4";
+        case DType::kI8:
+            return "<i8";
+        case DType::kU1:
+            return "|u1";
+        case DType::kU2:
+            return "<u2";
+        case DType::kU4:
+            return "<u4";
+        case DType::kU8:
+            return "<u8";
+        case DType::kF2:
+            return "<f2";
+        case DType::kF4:
+            return "<f4";
+        case DType::kF8:
+            return "<f8";
+        case DType::kUnicode:
+            return "<U" + std::to_string(str_len);
     }
     return "?";
 }
 
 std::string DTypeName(DType dtype) {
     switch (dtype) {
-        case DType::kBool: return "bool";
-        case DType::kI1: return "int8";
-        case DType::kI2: return "int16";
-        case DType::kI4: return "int32";
-        case DType::kI8: return "int64";
-        case DType::kU1: return "uint8";
-        case DType::kU2: return "uint16";
-        case DType::kU4: return "uint32";
-        case DType::kU8: return "uint64";
-        case DType::kF2: return "float16";
-        case DType::kF4: return "float32";
-        case DType::kF8: return "float64";
-        case DType::kUnicode: return "str";
+        case DType::kBool:
+            return "bool";
+        case DType::kI1:
+            return "int8";
+        case DType::kI2:
+            return "int16";
+        case DType::kI4:
+            return "int32";
+        case DType::kI8:
+            return "int64";
+        case DType::kU1:
+            return "uint8";
+        case DType::kU2:
+            return "uint16";
+        case DType::kU4:
+            return "uint32";
+        case DType::kU8:
+            return "uint64";
+        case DType::kF2:
+            return "float16";
+        case DType::kF4:
+            return "float32";
+        case DType::kF8:
+            return "float64";
+        case DType::kUnicode:
+            return "str";
     }
     return "?";
 }
@@ -686,23 +716,46 @@ std::vector<T> Array::As() const {
     }
     std::vector<T> out(static_cast<size_t>(size()));
     switch (dtype) {
-        case DType::kBool: ConvertAll<T, uint8_t>(*this, out); break;
-        case DType::kI1: ConvertAll<T, int8_t>(*this, out); break;
-        case DType::kI2: ConvertAll<T, int16_t>(*this, out); break;
-        case DType::kI4: ConvertAll<T, int32_t>(*this, out); break;
-        case DType::kI8: ConvertAll<T, int64_t>(*this, out); break;
-        case DType::kU1: ConvertAll<T, uint8_t>(*this, out); break;
-        case DType::kU2: ConvertAll<T, uint16_t>(*this, out); break;
-        case DType::kU4: ConvertAll<T, uint32_t>(*this, out); break;
-        case DType::kU8: ConvertAll<T, uint64_t>(*this, out); break;
+        case DType::kBool:
+            ConvertAll<T, uint8_t>(*this, out);
+            break;
+        case DType::kI1:
+            ConvertAll<T, int8_t>(*this, out);
+            break;
+        case DType::kI2:
+            ConvertAll<T, int16_t>(*this, out);
+            break;
+        case DType::kI4:
+            ConvertAll<T, int32_t>(*this, out);
+            break;
+        case DType::kI8:
+            ConvertAll<T, int64_t>(*this, out);
+            break;
+        case DType::kU1:
+            ConvertAll<T, uint8_t>(*this, out);
+            break;
+        case DType::kU2:
+            ConvertAll<T, uint16_t>(*this, out);
+            break;
+        case DType::kU4:
+            ConvertAll<T, uint32_t>(*this, out);
+            break;
+        case DType::kU8:
+            ConvertAll<T, uint64_t>(*this, out);
+            break;
         case DType::kF2:
             for (size_t i = 0; i < out.size(); ++i) {
                 out[i] = ConvertElement<T>(HalfToFloat(LoadAs<uint16_t>(&data[2 * i])));
             }
             break;
-        case DType::kF4: ConvertAll<T, float>(*this, out); break;
-        case DType::kF8: ConvertAll<T, double>(*this, out); break;
-        case DType::kUnicode: break;
+        case DType::kF4:
+            ConvertAll<T, float>(*this, out);
+            break;
+        case DType::kF8:
+            ConvertAll<T, double>(*this, out);
+            break;
+        case DType::kUnicode:
+            break;
     }
     return out;
 }
@@ -717,7 +770,8 @@ std::vector<std::string> Array::Strings() const {
         const uint8_t* p = data.data() + i * itemsize();
         int64_t n = str_len;
         while (n > 0 && LoadAs<uint32_t>(p + 4 * (n - 1)) == 0) --n;  // numpy pads with NULs
-        for (int64_t c = 0; c < n; ++c) AppendUtf8(out[i], static_cast<char32_t>(LoadAs<uint32_t>(p + 4 * c)));
+        for (int64_t c = 0; c < n; ++c)
+            AppendUtf8(out[i], static_cast<char32_t>(LoadAs<uint32_t>(p + 4 * c)));
     }
     return out;
 }
@@ -978,11 +1032,13 @@ class MappedFile {
   public:
     explicit MappedFile(const std::string& path) {
         std::error_code ec;
-        if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "is a directory, expected a file");
+        if (std::filesystem::is_directory(path, ec))
+            throw InputError(path, "", "is a directory, expected a file");
         fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
         if (fd_ < 0) throw InputError(path, "", std::string("cannot open: ") + std::strerror(errno));
         struct stat st;
-        if (::fstat(fd_, &st) != 0) throw InputError(path, "", std::string("cannot stat: ") + std::strerror(errno));
+        if (::fstat(fd_, &st) != 0)
+            throw InputError(path, "", std::string("cannot stat: ") + std::strerror(errno));
         size_ = static_cast<size_t>(st.st_size);
         if (size_ == 0 || !S_ISREG(st.st_mode)) return;  // not mappable: read it instead
         void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd_, 0);

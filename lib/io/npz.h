@@ -1,8 +1,8 @@
 // NumPy .npy / .npz reading and writing (numpy's format spec, versions 1.0, 2.0 and 3.0).
 //
-// Reads stored and deflated members; dtypes b1 (bool), i1–i8, u1–u8, f2, f4, f8, U (UCS-4), either byte order;
-// C order (Fortran order is converted to C order). Object arrays and structured dtypes are rejected with an
-// InputError naming the file and the key. Arrays are held in memory as native little-endian, C order.
+// Reads stored and deflated members; dtypes b1 (bool), i1–i8, u1–u8, f2, f4, f8, U (UCS-4), either byte
+// order; C order (Fortran order is converted to C order). Object arrays and structured dtypes are rejected
+// with an InputError naming the file and the key. Arrays are held in memory as native little-endian, C order.
 #pragma once
 
 #include <cstdint>
@@ -28,15 +28,16 @@ float HalfToFloat(uint16_t half);
 uint16_t FloatToHalf(float value);
 
 // One n-dimensional array. `data` holds size() elements of `itemsize()` bytes, native little-endian, C order.
-// Float16 is stored as raw IEEE half bits (uint16). Unicode arrays hold `str_len` UCS-4 code points per element.
+// Float16 is stored as raw IEEE half bits (uint16). Unicode arrays hold `str_len` UCS-4 code points per
+// element.
 struct Array {
     DType dtype = DType::kF4;
     std::vector<int64_t> shape;
     int64_t str_len = 0;  // characters per element, kUnicode only
     std::vector<uint8_t> data;
 
-    int64_t size() const;         // element count (1 for a 0-d array)
-    int64_t itemsize() const;     // bytes per element
+    int64_t size() const;      // element count (1 for a 0-d array)
+    int64_t itemsize() const;  // bytes per element
     bool is_numeric() const { return dtype != DType::kUnicode; }
 
     // Every element converted to T (bool→0/1, f2→float); throws Error for unicode arrays.
@@ -45,7 +46,8 @@ struct Array {
     // Unicode elements as UTF-8 strings (trailing NULs stripped); throws Error for numeric arrays.
     std::vector<std::string> Strings() const;
 
-    // Builders. T ∈ {bool, int8…int64, uint8…uint64, float, double}; data.size() must equal the shape's product.
+    // Builders. T ∈ {bool, int8…int64, uint8…uint64, float, double}; data.size() must equal the shape's
+    // product.
     template <class T>
     static Array From(std::vector<int64_t> shape, const std::vector<T>& values);
     static Array FromStrings(std::vector<int64_t> shape, const std::vector<std::string>& utf8);
@@ -72,9 +74,11 @@ class Npz {
     std::vector<float> GetFloats(const std::string& key) const;
     std::vector<double> GetDoubles(const std::string& key) const;
     std::vector<int64_t> GetInts(const std::string& key) const;  // integer or bool dtype only
-    std::string GetString(const std::string& key) const;          // a 0-d or 1-element unicode array
-    // Throws InputError "key 'K' has shape (3,69), expected WHAT" unless shape matches `expected`, where -1 is any.
-    void RequireShape(const std::string& key, const std::vector<int64_t>& expected, const std::string& what) const;
+    std::string GetString(const std::string& key) const;         // a 0-d or 1-element unicode array
+    // Throws InputError "key 'K' has shape (3,69), expected WHAT" unless shape matches `expected`, where -1
+    // is any.
+    void RequireShape(const std::string& key, const std::vector<int64_t>& expected,
+                      const std::string& what) const;
 
     // Members left out on read (NpzUnsupported::kSkip) and why; Get on one of them throws that reason.
     const std::map<std::string, std::string>& skipped() const { return skipped_; }

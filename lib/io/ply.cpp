@@ -703,7 +703,8 @@ void AppendHeader(std::string& out, const PlyFile& ply, PlyFormat format) {
     out += "end_header\n";
 }
 
-// A list's length in its declared count type; throws when it does not fit (e.g. 300 items with a uchar count).
+// A list's length in its declared count type; throws when it does not fit (e.g. 300 items with a uchar
+// count).
 template <class C>
 C ListLengthAs(const PlyElement& el, const PlyProperty& p, int64_t row, int64_t len) {
     C c;

@@ -1,6 +1,7 @@
 // PLY reading and writing: ascii, binary_little_endian and binary_big_endian; any elements, any property
-// order, scalar and list properties of every PLY type (char/int8 … double/float64). Values are held per property
-// in their declared type, so a read–write round trip preserves every property, known or not, bit for bit.
+// order, scalar and list properties of every PLY type (char/int8 … double/float64). Values are held per
+// property in their declared type, so a read–write round trip preserves every property, known or not, bit for
+// bit.
 #pragma once
 
 #include <cstdint>
@@ -18,7 +19,7 @@ std::string PlyTypeName(PlyType type);  // the canonical header spelling: "float
 
 struct PlyProperty {
     std::string name;
-    PlyType type = PlyType::kFloat32;      // scalar type, or the list's value type
+    PlyType type = PlyType::kFloat32;  // scalar type, or the list's value type
     bool is_list = false;
     PlyType count_type = PlyType::kUInt8;  // list length type
     // Scalars: `count` values of `type`, native byte order. Lists: all values concatenated, with
@@ -43,12 +44,14 @@ class PlyElement {
     // A scalar property's values converted to T. Throws InputError when missing or a list.
     template <class T>
     std::vector<T> Column(const std::string& property, const std::string& source = "") const;
-    // Adds (at the end) or replaces (in place) a scalar property stored as `type`; values.size() must be count().
+    // Adds (at the end) or replaces (in place) a scalar property stored as `type`; values.size() must be
+    // count().
     template <class T>
     void SetColumn(const std::string& property, PlyType type, const std::vector<T>& values);
 
     // A list property's rows converted to int64 / written as `count_type` lengths and `type` values.
-    std::vector<std::vector<int64_t>> ListColumn(const std::string& property, const std::string& source = "") const;
+    std::vector<std::vector<int64_t>> ListColumn(const std::string& property,
+                                                 const std::string& source = "") const;
     void SetListColumn(const std::string& property, PlyType count_type, PlyType type,
                        const std::vector<std::vector<int64_t>>& rows);
 
@@ -64,10 +67,10 @@ class PlyElement {
 
 struct PlyFile {
     PlyFormat format = PlyFormat::kBinaryLittleEndian;  // as read; the writer takes its own argument
-    std::vector<std::string> comments;                   // "comment …" lines, without the keyword
+    std::vector<std::string> comments;                  // "comment …" lines, without the keyword
     std::vector<std::string> obj_info;
     std::vector<PlyElement> elements;
-    std::string source;                                  // file name for messages
+    std::string source;  // file name for messages
 
     bool HasElement(const std::string& name) const;
     // Throws InputError(source, "element 'NAME'", "missing").

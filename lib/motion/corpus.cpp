@@ -72,7 +72,8 @@ io::Array Numbers2D(const std::vector<std::array<T, K>>& rows) {
 void CorpusOptions::Check() const {
     const bool real = !amass.empty() || !humanml3d.empty() || !kitml.empty() || !posescript.empty();
     if (synthetic && real) throw UsageError("--synthetic cannot be combined with dataset folders");
-    if (!synthetic && !real) throw UsageError("no source: give --synthetic, or --amass DIR with --humanml3d/--kitml/--posescript");
+    if (!synthetic && !real)
+        throw UsageError("no source: give --synthetic, or --amass DIR with --humanml3d/--kitml/--posescript");
     if (real && amass.empty()) throw UsageError("--humanml3d, --kitml and --posescript need --amass DIR");
     if (real && humanml3d.empty() && kitml.empty() && posescript.empty())
         throw UsageError("--amass needs --humanml3d, --kitml or --posescript (the captions)");
@@ -89,7 +90,8 @@ void CorpusOptions::Check() const {
         throw UsageError("--report needs --synthetic (ground-truth part texts) and the parser");
 }
 
-Corpus MakeSyntheticCorpus(const ActionInventory& inv, uint64_t seed, const std::string& split, int64_t count) {
+Corpus MakeSyntheticCorpus(const ActionInventory& inv, uint64_t seed, const std::string& split,
+                           int64_t count) {
     std::array<int64_t, 3> counts{};
     if (split == "all") {
         counts[kTrain] = count * 8 / 10;
@@ -127,13 +129,14 @@ void ParseCorpusTexts(Corpus* c, const std::string& lexicon_path, const std::str
         }
         return;
     }
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, c->size(), 512), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i < r.end(); ++i) {
-            const parse::ParsedPrompt p = rules.Parse(c->text[i]);
-            c->parsed_text[i] = p.text;
-            for (int k = 0; k < 6; ++k) c->parsed_part_texts[i][k] = p.part_texts[k];
-        }
-    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, c->size(), 512),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t i = r.begin(); i < r.end(); ++i) {
+                              const parse::ParsedPrompt p = rules.Parse(c->text[i]);
+                              c->parsed_text[i] = p.text;
+                              for (int k = 0; k < 6; ++k) c->parsed_part_texts[i][k] = p.part_texts[k];
+                          }
+                      });
 }
 
 Agreement MeasureAgreement(const Corpus& c, const std::string& split, uint8_t heldout_mask) {
@@ -167,7 +170,8 @@ void WriteCorpus(const std::string& path, const Corpus& c, uint64_t seed, bool c
     const int64_t n = static_cast<int64_t>(c.size());
     io::Npz npz;
     npz.Set("text", io::Array::FromStrings({n}, c.text));
-    npz.Set("part_names", io::Array::FromStrings({6}, {"head", "left_arm", "right_arm", "torso", "left_leg", "right_leg"}));
+    npz.Set("part_names",
+            io::Array::FromStrings({6}, {"head", "left_arm", "right_arm", "torso", "left_leg", "right_leg"}));
     npz.Set("part_texts", Strings2D(c.part_texts));
     if (!c.parsed_part_texts.empty()) {
         npz.Set("parsed_part_texts", Strings2D(c.parsed_part_texts));
@@ -176,7 +180,8 @@ void WriteCorpus(const std::string& path, const Corpus& c, uint64_t seed, bool c
     npz.Set("poses", Numbers2D(c.poses));
     npz.Set("betas", Numbers2D(c.betas));
     npz.Set("actions", Numbers2D(c.actions));
-    npz.Set("action_names", io::Array::FromStrings({static_cast<int64_t>(c.action_names.size())}, c.action_names));
+    npz.Set("action_names",
+            io::Array::FromStrings({static_cast<int64_t>(c.action_names.size())}, c.action_names));
     npz.Set("split", io::Array::FromStrings({n}, c.split));
     npz.Set("heldout", io::Array::From<uint8_t>({n}, c.heldout));
     npz.Set("composition", io::Array::FromStrings({n}, c.composition));
@@ -205,7 +210,8 @@ std::string Percent(double v) {
 }
 
 void Report(const Corpus& c, const std::string& path, const std::string& parser) {
-    const std::string split = std::find(c.split.begin(), c.split.end(), "test") != c.split.end() ? "test" : "";
+    const std::string split =
+        std::find(c.split.begin(), c.split.end(), "test") != c.split.end() ? "test" : "";
     nlohmann::json j;
     j["split"] = split.empty() ? "all rows" : split;
     j["parser"] = "partparse " + parser;
@@ -213,10 +219,11 @@ void Report(const Corpus& c, const std::string& path, const std::string& parser)
     j["heldout_phrasings"] = AgreementJson(MeasureAgreement(c, split, kHeldoutPhrasing));
     j["heldout_combinations"] = AgreementJson(MeasureAgreement(c, split, kHeldoutCombination));
     const Agreement a = MeasureAgreement(c, split);
-    std::string line = "partparse agreement (" + parser + ") on " + std::string(j["split"]) + " (" + std::to_string(a.rows) +
-                       " rows), moving / exact text:";
+    std::string line = "partparse agreement (" + parser + ") on " + std::string(j["split"]) + " (" +
+                       std::to_string(a.rows) + " rows), moving / exact text:";
     for (int p = 0; p < 6; ++p)
-        line += std::string(" ") + body::kPartNames[p] + " " + Percent(a.moving[p]) + "/" + Percent(a.exact[p]);
+        line +=
+            std::string(" ") + body::kPartNames[p] + " " + Percent(a.moving[p]) + "/" + Percent(a.exact[p]);
     line += "; all moving parts right " + Percent(a.all_moving);
     cli::Info(line);
     io::WriteFileAtomic(path, j.dump(2) + "\n");
@@ -264,7 +271,9 @@ void RunCorpus(const CorpusOptions& o) {
     }
     if (o.parse) ParseCorpusTexts(&c, o.lexicon_path, o.parser, o.actions_path);
     if (!o.synthetic) c.part_texts = c.parsed_part_texts;  // no ground truth: the parser's texts stand in
-    if (c.part_texts.empty()) c.part_texts.assign(c.size(), {kDoNothing, kDoNothing, kDoNothing, kDoNothing, kDoNothing, kDoNothing});
+    if (c.part_texts.empty())
+        c.part_texts.assign(c.size(),
+                            {kDoNothing, kDoNothing, kDoNothing, kDoNothing, kDoNothing, kDoNothing});
     WriteCorpus(o.output, c, o.seed, o.compress);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char rate[64];

@@ -14,19 +14,19 @@ namespace gh::motion {
 
 struct CorpusOptions {
     bool synthetic = false;
-    int64_t count = 100000;     // synthetic: samples (per file)
+    int64_t count = 100000;  // synthetic: samples (per file)
     uint64_t seed = 0;
     std::string split = "all";  // train | val | test | all (one file, 80/10/10, a `split` column)
     std::string output = "corpus.npz";
-    std::string actions_path;   // empty = LoadActionInventory's search
-    std::string lexicon_path;   // partparse's lexicon; empty = its search
-    bool parse = true;          // run partparse on every sentence (parsed_part_texts)
+    std::string actions_path;      // empty = LoadActionInventory's search
+    std::string lexicon_path;      // partparse's lexicon; empty = its search
+    bool parse = true;             // run partparse on every sentence (parsed_part_texts)
     std::string parser = "rules";  // partparse backend: rules (fast, the default) or meaning (MiniLM match)
     // Real datasets.
     std::string amass, humanml3d, kitml, posescript;
     KeyframeOptions keyframes;
     bool skip_bad = false;
-    std::string report;         // optional JSON report of partparse's agreement with the ground truth
+    std::string report;  // optional JSON report of partparse's agreement with the ground truth
     bool compress = true;
 
     // Throws UsageError for a bad combination (no source, --synthetic with dataset folders, --humanml3d
@@ -48,10 +48,11 @@ struct Corpus {
     size_t size() const { return text.size(); }
 };
 
-// The synthetic corpus: `count` samples of one split, or of all three (80/10/10, train first) for "all". Row i
-// of split s is sample i of that split's stream, so a split file equals that split's rows of an "all" file with
-// the same per-split counts.
-Corpus MakeSyntheticCorpus(const ActionInventory& inv, uint64_t seed, const std::string& split, int64_t count);
+// The synthetic corpus: `count` samples of one split, or of all three (80/10/10, train first) for "all". Row
+// i of split s is sample i of that split's stream, so a split file equals that split's rows of an "all" file
+// with the same per-split counts.
+Corpus MakeSyntheticCorpus(const ActionInventory& inv, uint64_t seed, const std::string& split,
+                           int64_t count);
 
 // Fills parsed_part_texts / parsed_text with partparse's rule backend (library call, in parallel).
 // `parser` "meaning" uses partparse's meaning backend (MiniLM against the inventory at `actions_path`).
@@ -59,8 +60,9 @@ void ParseCorpusTexts(Corpus* corpus, const std::string& lexicon_path, const std
                       const std::string& actions_path = "");
 
 // partparse's agreement with the ground truth, per part, over the rows whose split is `split` (all rows when
-// empty): `moving` — both say the part moves or both say "do nothing"; `exact` — the same text (case and spacing
-// folded); `all_moving` — the whole set of moving parts right. Also for the held-out phrasing / combination rows.
+// empty): `moving` — both say the part moves or both say "do nothing"; `exact` — the same text (case and
+// spacing folded); `all_moving` — the whole set of moving parts right. Also for the held-out phrasing /
+// combination rows.
 struct Agreement {
     int64_t rows = 0;
     std::array<double, 6> moving{}, exact{};

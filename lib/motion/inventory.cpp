@@ -13,7 +13,8 @@ namespace {
 using nlohmann::json;
 
 std::string ReplaceAll(std::string s, const std::string& from, const std::string& to) {
-    for (size_t pos = 0; (pos = s.find(from, pos)) != std::string::npos; pos += to.size()) s.replace(pos, from.size(), to);
+    for (size_t pos = 0; (pos = s.find(from, pos)) != std::string::npos; pos += to.size())
+        s.replace(pos, from.size(), to);
     return s;
 }
 
@@ -99,7 +100,8 @@ void CheckVerbs(const Reader& r, const ActionInventory& inv, const std::vector<s
     for (size_t i = 0; i < templates.size(); ++i) {
         const std::string verb = templates[i].substr(0, templates[i].find(' '));
         if (!inv.verbs.count(verb))
-            r.Fail(path + "[" + std::to_string(i) + "]", "starts with '" + verb + "', which is not in 'verbs'");
+            r.Fail(path + "[" + std::to_string(i) + "]",
+                   "starts with '" + verb + "', which is not in 'verbs'");
     }
 }
 
@@ -108,9 +110,12 @@ void CheckVerbs(const Reader& r, const ActionInventory& inv, const std::vector<s
 const char* SideName(Side side) { return side == Side::kLeft ? "left" : side == Side::kRight ? "right" : ""; }
 
 const std::vector<int>& PartJoints(int part) {
-    static const std::array<std::vector<int>, body::kNumParts> joints = {
-        std::vector<int>{12, 15}, std::vector<int>{13, 16, 18, 20, 22}, std::vector<int>{14, 17, 19, 21, 23},
-        std::vector<int>{0, 3, 6, 9}, std::vector<int>{1, 4, 7, 10}, std::vector<int>{2, 5, 8, 11}};
+    static const std::array<std::vector<int>, body::kNumParts> joints = {std::vector<int>{12, 15},
+                                                                         std::vector<int>{13, 16, 18, 20, 22},
+                                                                         std::vector<int>{14, 17, 19, 21, 23},
+                                                                         std::vector<int>{0, 3, 6, 9},
+                                                                         std::vector<int>{1, 4, 7, 10},
+                                                                         std::vector<int>{2, 5, 8, 11}};
     return joints.at(part);
 }
 
@@ -200,7 +205,8 @@ ActionInventory ParseActionInventory(const std::string& text, const std::string&
     const json& verbs = r.Field(doc, "verbs", "");
     if (!verbs.is_object()) r.Fail("verbs", "is not an object");
     for (auto it = verbs.begin(); it != verbs.end(); ++it) {
-        if (!it.value().is_array() || it.value().size() != 3) r.Fail("verbs." + it.key(), "is not [third, ing, past]");
+        if (!it.value().is_array() || it.value().size() != 3)
+            r.Fail("verbs." + it.key(), "is not [third, ing, past]");
         std::array<std::string, 3> f;
         for (int i = 0; i < 3; ++i) {
             if (!it.value()[i].is_string()) r.Fail("verbs." + it.key(), "is not [third, ing, past]");
@@ -231,17 +237,24 @@ ActionInventory ParseActionInventory(const std::string& text, const std::string&
         const bool sided_id = def.base_id.find("{side}") != std::string::npos;
 
         int def_part;
-        if (part == "head") def_part = body::kHead;
-        else if (part == "torso") def_part = body::kTorso;
-        else if (part == "arm") def_part = body::kLeftArm;
-        else if (part == "leg") def_part = body::kLeftLeg;
-        else r.Fail(p + ".part", "is '" + part + "', expected head, arm, torso or leg");
+        if (part == "head")
+            def_part = body::kHead;
+        else if (part == "torso")
+            def_part = body::kTorso;
+        else if (part == "arm")
+            def_part = body::kLeftArm;
+        else if (part == "leg")
+            def_part = body::kLeftLeg;
+        else
+            r.Fail(p + ".part", "is '" + part + "', expected head, arm, torso or leg");
         const bool limb = def_part == body::kLeftArm || def_part == body::kLeftLeg;
         if (limb && !mirror) r.Fail(p + ".mirror", "must be true for arm and leg primitives");
-        if (!limb && mirror != sided_id) r.Fail(p + ".id", "a mirrored head/torso primitive needs {side} in its id");
+        if (!limb && mirror != sided_id)
+            r.Fail(p + ".id", "a mirrored head/torso primitive needs {side} in its id");
         for (const auto& d : def.joints) {
             if (body::kSmplJointPart[d.joint] != def_part)
-                r.Fail(p + ".joints." + body::kSmplJointNames[d.joint], "is not a joint of the part (left side)");
+                r.Fail(p + ".joints." + body::kSmplJointNames[d.joint],
+                       "is not a joint of the part (left side)");
         }
 
         for (int variant = 0; variant < (mirror ? 2 : 1); ++variant) {
@@ -263,13 +276,15 @@ ActionInventory ParseActionInventory(const std::string& text, const std::string&
         }
     }
     for (int part = 0; part < body::kNumParts; ++part) {
-        if (inv.rest[part] < 0) r.Fail("primitives", std::string("has no rest entry for ") + body::kPartNames[part]);
+        if (inv.rest[part] < 0)
+            r.Fail("primitives", std::string("has no rest entry for ") + body::kPartNames[part]);
         const Primitive& rest = inv.primitives[inv.rest[part]];
         for (int j : PartJoints(rest.mirrored ? MirrorPart(part) : part)) {
             bool found = false;
             for (const auto& d : rest.joints) found = found || d.joint == j;
-            if (!found) r.Fail("primitives", "the rest of " + std::string(body::kPartNames[part]) +
-                                                 " does not give joint " + body::kSmplJointNames[j]);
+            if (!found)
+                r.Fail("primitives", "the rest of " + std::string(body::kPartNames[part]) +
+                                         " does not give joint " + body::kSmplJointNames[j]);
         }
     }
     for (int j = 0; j < body::kNumSmplJoints; ++j) {
@@ -285,7 +300,8 @@ ActionInventory ParseActionInventory(const std::string& text, const std::string&
             Composition def;
             const std::string base = r.String(e, "id", p);
             def.part = r.String(e, "part", p);
-            if (def.part != "both_arms" && def.part != "body") r.Fail(p + ".part", "is not both_arms or body");
+            if (def.part != "both_arms" && def.part != "body")
+                r.Fail(p + ".part", "is not both_arms or body");
             const bool mirror = e.value("mirror", false);
             if (mirror != (base.find("{side}") != std::string::npos))
                 r.Fail(p + ".id", "a mirrored composition needs {side} in its id (and only then)");
@@ -316,7 +332,8 @@ ActionInventory ParseActionInventory(const std::string& text, const std::string&
                 for (const auto& [part, name] : members) {
                     const int target = v.mirrored ? MirrorPart(part) : part;
                     const int idx = inv.FindPrimitive(std::string(body::kPartNames[target]) + "." + name);
-                    if (idx < 0) r.Fail(p + ".parts." + body::kPartNames[part], "names no primitive of that part");
+                    if (idx < 0)
+                        r.Fail(p + ".parts." + body::kPartNames[part], "names no primitive of that part");
                     v.parts[target] = idx;
                 }
                 v.mirror = static_cast<int>(inv.compositions.size()) + (mirror ? (variant == 0 ? 1 : -1) : 0);

@@ -1,11 +1,10 @@
-// The action inventory (data/motion/actions.json): every per-part primitive, whole-body action and composition of
-// the embedded choreography corpus, with the SMPL joints each drives, their joint-angle distributions and limits,
-// the biomechanical couplings, and the phrasings. It is the corpus generator's source and the vocabulary the
-// parser matches clauses against. Schema: docs/formats.md ("actions.json").
+// The action inventory (data/motion/actions.json): every per-part primitive, whole-body action and
+// composition of the embedded choreography corpus, with the SMPL joints each drives, their joint-angle
+// distributions and limits, the biomechanical couplings, and the phrasings. It is the corpus generator's
+// source and the vocabulary the parser matches clauses against. Schema: docs/formats.md ("actions.json").
 #pragma once
 
 #include <Eigen/Core>
-
 #include <array>
 #include <map>
 #include <string>
@@ -18,8 +17,8 @@ namespace gh::motion {
 enum class Side { kNone = 0, kLeft, kRight };
 const char* SideName(Side side);  // "", "left", "right"
 
-// One joint's distribution: Euler angles in degrees, R = Rz(z)·Ry(y)·Rx(x) in the parent's rest frame; a sample
-// is mean + spread·u per component, u uniform in [-1, 1].
+// One joint's distribution: Euler angles in degrees, R = Rz(z)·Ry(y)·Rx(x) in the parent's rest frame; a
+// sample is mean + spread·u per component, u uniform in [-1, 1].
 struct JointDistribution {
     int joint = 0;  // SMPL joint index, as named in the file (the definition side)
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -32,22 +31,22 @@ struct JointLimits {
     Eigen::Vector3d hi = Eigen::Vector3d::Constant(180);
 };
 
-// A per-part primitive, expanded: the file defines the left side (or "left" direction for head and torso); the
-// right variant is its mirror (MirrorPose), with {side} and {other} swapped in every phrasing.
+// A per-part primitive, expanded: the file defines the left side (or "left" direction for head and torso);
+// the right variant is its mirror (MirrorPose), with {side} and {other} swapped in every phrasing.
 struct Primitive {
-    std::string id;        // "left_arm.raise_up", "head.look_left", "torso.rest"
-    std::string name;      // the part-free name: "raise_up", "look_left", "rest"
-    std::string base_id;   // as in the file: "raise_up", "look_{side}"
-    int part = 0;          // body::Part, P order
+    std::string id;           // "left_arm.raise_up", "head.look_left", "torso.rest"
+    std::string name;         // the part-free name: "raise_up", "look_left", "rest"
+    std::string base_id;      // as in the file: "raise_up", "look_{side}"
+    int part = 0;             // body::Part, P order
     Side side = Side::kNone;  // the arm/leg it drives, or the direction of a sided head/torso action
-    bool rest = false;     // the part's "do nothing" (relaxed standing) entry
-    bool mirrored = false; // generated from `definition` by mirroring
-    int definition = -1;   // index of the unmirrored primitive (itself when not mirrored)
-    int mirror = -1;       // index of the mirror image (itself for unsided primitives)
+    bool rest = false;        // the part's "do nothing" (relaxed standing) entry
+    bool mirrored = false;    // generated from `definition` by mirroring
+    int definition = -1;      // index of the unmirrored primitive (itself when not mirrored)
+    int mirror = -1;          // index of the mirror image (itself for unsided primitives)
     // Phrasings expanded for this side with "the" as the determiner ("raise the left arm"): the part texts.
     std::vector<std::string> phrasings;
-    std::vector<std::string> heldout_phrasings;  // used only in the test split
-    std::vector<std::string> with_phrasings;     // rest only: "with the left arm at the side"
+    std::vector<std::string> heldout_phrasings;    // used only in the test split
+    std::vector<std::string> with_phrasings;       // rest only: "with the left arm at the side"
     std::vector<std::string> both_with_phrasings;  // rest of arms/legs: "with the arms at the sides"
     // The same with {poss} kept, for sentence generation.
     std::vector<std::string> phrasing_templates, heldout_templates, with_templates, both_with_templates;
@@ -58,18 +57,19 @@ struct Primitive {
 
 // Whole-body actions and multi-part compositions ("spread the arms", "walk forward", "squat").
 struct Composition {
-    std::string id;       // "both_arms.spread_arms", "body.walk_forward_left"
-    std::string name;     // "spread_arms", "walk_forward_left"
-    std::string part;     // "both_arms" or "body"
+    std::string id;    // "both_arms.spread_arms", "body.walk_forward_left"
+    std::string name;  // "spread_arms", "walk_forward_left"
+    std::string part;  // "both_arms" or "body"
     Side side = Side::kNone;
     bool mirrored = false;
     int mirror = -1;
     std::array<int, body::kNumParts> parts;  // primitive index per part; the part's rest where unused
-    std::vector<std::string> phrasings, heldout_phrasings;            // expanded with "the"
+    std::vector<std::string> phrasings, heldout_phrasings;           // expanded with "the"
     std::vector<std::string> phrasing_templates, heldout_templates;  // with {poss}
 };
 
-// A pose offset that a trigger implies for the parts its text does not mention; applied only to parts at rest.
+// A pose offset that a trigger implies for the parts its text does not mention; applied only to parts at
+// rest.
 struct Coupling {
     std::string id;       // "kick_forward_balance" (mirrored ones keep the id)
     std::string trigger;  // primitive or composition id: "left_leg.kick_forward", "body.jump"
@@ -80,7 +80,7 @@ struct Coupling {
 
 struct ActionInventory {
     std::string source;
-    std::array<JointLimits, body::kNumSmplJoints> limits;  // per joint in its own side's frame
+    std::array<JointLimits, body::kNumSmplJoints> limits;     // per joint in its own side's frame
     std::map<std::string, std::array<std::string, 3>> verbs;  // base → third person, -ing, past
     std::vector<Primitive> primitives;
     std::vector<Composition> compositions;

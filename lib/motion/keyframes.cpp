@@ -6,8 +6,8 @@
 
 namespace gh::motion {
 
-std::vector<int> SelectKeyframes(const std::vector<std::array<float, 72>>& poses, int begin, int end, double fps,
-                                 const KeyframeOptions& o) {
+std::vector<int> SelectKeyframes(const std::vector<std::array<float, 72>>& poses, int begin, int end,
+                                 double fps, const KeyframeOptions& o) {
     begin = std::max(begin, 0);
     end = std::min<int>(end, static_cast<int>(poses.size()));
     std::set<int> picked;
@@ -17,8 +17,8 @@ std::vector<int> SelectKeyframes(const std::vector<std::array<float, 72>>& poses
         for (int f = begin; f < end && int(picked.size()) < o.max; f += step) picked.insert(f);
     }
     if (o.mode == "peaks" || o.mode == "both") {
-        // Displacement of the body pose (joints 1–21; the global orient is where the body faces, not its pose)
-        // from the clip's mean pose; the frames where it peaks are the extremes of the motion cycle.
+        // Displacement of the body pose (joints 1–21; the global orient is where the body faces, not its
+        // pose) from the clip's mean pose; the frames where it peaks are the extremes of the motion cycle.
         const int n = end - begin;
         std::array<double, 63> mean{};
         for (int f = begin; f < end; ++f)
@@ -27,7 +27,8 @@ std::vector<int> SelectKeyframes(const std::vector<std::array<float, 72>>& poses
         std::vector<double> d(n);
         for (int f = 0; f < n; ++f) {
             double s = 0;
-            for (int k = 0; k < 63; ++k) s += (poses[begin + f][3 + k] - mean[k]) * (poses[begin + f][3 + k] - mean[k]);
+            for (int k = 0; k < 63; ++k)
+                s += (poses[begin + f][3 + k] - mean[k]) * (poses[begin + f][3 + k] - mean[k]);
             d[f] = std::sqrt(s);
         }
         const int w = std::max(1, static_cast<int>(std::lround(o.window_s * fps)));
@@ -40,7 +41,8 @@ std::vector<int> SelectKeyframes(const std::vector<std::array<float, 72>>& poses
             }
             if (peak) peaks.push_back({d[f], begin + f});
         }
-        std::stable_sort(peaks.begin(), peaks.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+        std::stable_sort(peaks.begin(), peaks.end(),
+                         [](const auto& a, const auto& b) { return a.first > b.first; });
         const int limit = o.mode == "both" ? o.max * 2 : o.max;
         for (const auto& p : peaks) {
             if (int(picked.size()) >= limit) break;

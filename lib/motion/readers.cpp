@@ -65,8 +65,11 @@ std::vector<std::string> Lines(const std::string& path) {
 
 // HumanML3D drops the first seconds of a few AMASS subsets before cutting clips (raw_pose_processing).
 double TrimSeconds(const std::string& source) {
-    if (source.find("Eyes_Japan_Dataset") != std::string::npos || source.find("MPI_HDM05") != std::string::npos) return 3;
-    if (source.find("TotalCapture") != std::string::npos || source.find("MPI_Limits") != std::string::npos) return 1;
+    if (source.find("Eyes_Japan_Dataset") != std::string::npos ||
+        source.find("MPI_HDM05") != std::string::npos)
+        return 3;
+    if (source.find("TotalCapture") != std::string::npos || source.find("MPI_Limits") != std::string::npos)
+        return 1;
     if (source.find("Transitions_mocap") != std::string::npos) return 0.5;
     return 0;
 }
@@ -92,11 +95,6 @@ class AmassCache {
     std::map<std::string, AmassSequence> cache_;
 };
 
-std::string SplitOfId(const std::map<std::string, std::string>& split_of, const std::string& id) {
-    auto it = split_of.find(id);
-    return it == split_of.end() ? "" : it->second;
-}
-
 }  // namespace
 
 void BadInput::Report(const std::string& file, const std::string& where, const std::string& message) {
@@ -111,8 +109,9 @@ AmassSequence ReadAmass(const std::string& path) {
     seq.path = path;
     const io::Array& poses = npz.Get("poses");
     if (poses.shape.size() != 2 || (poses.shape[1] != 72 && poses.shape[1] != 156 && poses.shape[1] != 165))
-        throw InputError(path, "key 'poses'", "has shape " + io::ShapeString(poses.shape) +
-                                                  ", expected (T,156) SMPL-H, (T,165) SMPL-X or (T,72) SMPL");
+        throw InputError(path, "key 'poses'",
+                         "has shape " + io::ShapeString(poses.shape) +
+                             ", expected (T,156) SMPL-H, (T,165) SMPL-X or (T,72) SMPL");
     const int64_t t = poses.shape[0], width = poses.shape[1];
     const std::vector<float> p = npz.GetFloats("poses");
     std::vector<float> trans(static_cast<size_t>(3 * t), 0.f);
@@ -123,7 +122,8 @@ AmassSequence ReadAmass(const std::string& path) {
     const char* rate_key = npz.Has("mocap_framerate") ? "mocap_framerate" : "mocap_frame_rate";
     if (!npz.Has(rate_key)) throw InputError(path, "key 'mocap_framerate'", "is missing");
     const auto rate = npz.GetDoubles(rate_key);
-    if (rate.size() != 1 || !(rate[0] > 0)) throw InputError(path, std::string("key '") + rate_key + "'", "is not one positive number");
+    if (rate.size() != 1 || !(rate[0] > 0))
+        throw InputError(path, std::string("key '") + rate_key + "'", "is not one positive number");
     seq.fps = rate[0];
     if (npz.Has("betas")) {
         const auto b = npz.GetFloats("betas");
@@ -148,8 +148,9 @@ AmassSequence ReadAmass(const std::string& path) {
     return seq;
 }
 
-std::vector<RealSample> ReadHumanMl3d(const std::string& dir, const std::string& amass_dir, const std::string& dataset,
-                                      const KeyframeOptions& keyframes, BadInput* bad) {
+std::vector<RealSample> ReadHumanMl3d(const std::string& dir, const std::string& amass_dir,
+                                      const std::string& dataset, const KeyframeOptions& keyframes,
+                                      BadInput* bad) {
     const fs::path root(dir);
     // index.csv: new_name → (source, start, end, line).
     struct Row {
@@ -168,13 +169,15 @@ std::vector<RealSample> ReadHumanMl3d(const std::string& dir, const std::string&
         const auto f = SplitOn(line, ',');
         Row r;
         r.line = static_cast<int>(i + 1);
-        if (f.size() != 4 || !ParseInt(f[1], &r.start) || !ParseInt(f[2], &r.end) || r.start < 0 || r.end < r.start) {
+        if (f.size() != 4 || !ParseInt(f[1], &r.start) || !ParseInt(f[2], &r.end) || r.start < 0 ||
+            r.end < r.start) {
             bad->Report(index_path, where, "is not 'source_path,start_frame,end_frame,new_name'");
             continue;
         }
         r.source = Trim(f[0]);
         std::string name = Trim(f[3]);
-        if (name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0) name = name.substr(0, name.size() - 4);
+        if (name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0)
+            name = name.substr(0, name.size() - 4);
         index[name] = r;
     }
 
@@ -190,7 +193,8 @@ std::vector<RealSample> ReadHumanMl3d(const std::string& dir, const std::string&
             const std::string base = mirrored ? id.substr(1) : id;
             auto row = index.find(base);
             if (row == index.end()) {
-                bad->Report(split_path, "line " + std::to_string(li + 1), "names clip '" + id + "', which index.csv lacks");
+                bad->Report(split_path, "line " + std::to_string(li + 1),
+                            "names clip '" + id + "', which index.csv lacks");
                 continue;
             }
             if (row->second.source.find("humanact12") != std::string::npos) continue;  // not an AMASS clip
@@ -224,8 +228,8 @@ std::vector<RealSample> ReadHumanMl3d(const std::string& dir, const std::string&
             }
             if (clip.empty()) {
                 bad->Report(index_path, "line " + std::to_string(row->second.line),
-                            "frames " + std::to_string(row->second.start) + ".." + std::to_string(row->second.end) +
-                                " lie outside " + amass_path);
+                            "frames " + std::to_string(row->second.start) + ".." +
+                                std::to_string(row->second.end) + " lie outside " + amass_path);
                 continue;
             }
             if (mirrored) {
@@ -239,9 +243,10 @@ std::vector<RealSample> ReadHumanMl3d(const std::string& dir, const std::string&
                 if (line.empty()) continue;
                 const auto f = SplitOn(line, '#');
                 double t0 = 0, t1 = 0;
-                if (f.size() != 4 || Trim(f[0]).empty() || !ParseDouble(f[2], &t0) || !ParseDouble(f[3], &t1) || t0 < 0 ||
-                    (t1 != 0 && t1 < t0)) {
-                    bad->Report(text_path, "line " + std::to_string(ci + 1), "is not 'caption#tokens#start#end'");
+                if (f.size() != 4 || Trim(f[0]).empty() || !ParseDouble(f[2], &t0) ||
+                    !ParseDouble(f[3], &t1) || t0 < 0 || (t1 != 0 && t1 < t0)) {
+                    bad->Report(text_path, "line " + std::to_string(ci + 1),
+                                "is not 'caption#tokens#start#end'");
                     clip_bad = true;
                     continue;
                 }
@@ -288,8 +293,10 @@ std::vector<RealSample> ReadPoseScript(const std::string& dir, const std::string
     const json human = load("posescript_human_6293.json", false);
     const json automatic = load("posescript_auto_100k.json", false);
     if (human.is_null() && automatic.is_null())
-        throw InputError((root / "posescript_human_6293.json").string(), "", "is missing (and so is posescript_auto_100k.json)");
-    if (!ids.is_object()) throw InputError((root / ids_name).string(), "", "is not an object id → [dataset, path, frame]");
+        throw InputError((root / "posescript_human_6293.json").string(), "",
+                         "is missing (and so is posescript_auto_100k.json)");
+    if (!ids.is_object())
+        throw InputError((root / ids_name).string(), "", "is not an object id → [dataset, path, frame]");
     std::vector<RealSample> out;
     AmassCache amass;
     for (const char* split : {"train", "val", "test"}) {
@@ -302,7 +309,8 @@ std::vector<RealSample> ReadPoseScript(const std::string& dir, const std::string
             auto info = ids.find(id);
             if (info == ids.end() || !info->is_array() || info->size() < 3 || !(*info)[1].is_string() ||
                 !(*info)[2].is_number_integer()) {
-                bad->Report((root / split_name).string(), where, "id " + id + " has no [dataset, path, frame] in " + ids_name);
+                bad->Report((root / split_name).string(), where,
+                            "id " + id + " has no [dataset, path, frame] in " + ids_name);
                 continue;
             }
             std::vector<std::string> captions;
@@ -317,7 +325,8 @@ std::vector<RealSample> ReadPoseScript(const std::string& dir, const std::string
             if (captions.empty()) continue;
             const std::string path = (fs::path(amass_dir) / (*info)[1].get<std::string>()).string();
             if (!fs::exists(path)) {
-                bad->Report((root / ids_name).string(), "id " + id, "points at " + path + ", which does not exist");
+                bad->Report((root / ids_name).string(), "id " + id,
+                            "points at " + path + ", which does not exist");
                 continue;
             }
             const AmassSequence* seq = nullptr;
@@ -330,7 +339,8 @@ std::vector<RealSample> ReadPoseScript(const std::string& dir, const std::string
             }
             const int64_t frame = (*info)[2].get<int64_t>();
             if (frame < 0 || frame >= seq->frames()) {
-                bad->Report((root / ids_name).string(), "id " + id, "frame " + std::to_string(frame) + " lies outside " + path);
+                bad->Report((root / ids_name).string(), "id " + id,
+                            "frame " + std::to_string(frame) + " lies outside " + path);
                 continue;
             }
             for (const auto& c : captions) {

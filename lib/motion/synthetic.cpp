@@ -18,9 +18,9 @@ struct Subject {
     char gender;  // m, f, n
 };
 // Generic subjects, and role / appearance subjects that partparse moves to `appearance`.
-const Subject kSubjects[] = {{"a person", 'n'}, {"someone", 'n'}, {"the person", 'n'}, {"a man", 'm'},
-                             {"the man", 'm'},  {"a woman", 'f'}, {"the woman", 'f'},  {"he", 'm'},
-                             {"she", 'f'},      {"a dancer", 'n'}, {"a boy", 'm'},     {"a girl", 'f'}};
+const Subject kSubjects[] = {{"a person", 'n'}, {"someone", 'n'},  {"the person", 'n'}, {"a man", 'm'},
+                             {"the man", 'm'},  {"a woman", 'f'},  {"the woman", 'f'},  {"he", 'm'},
+                             {"she", 'f'},      {"a dancer", 'n'}, {"a boy", 'm'},      {"a girl", 'f'}};
 const Subject kRoles[] = {{"Spiderman", 'm'},
                           {"Iron Man", 'm'},
                           {"Batman", 'm'},
@@ -54,7 +54,8 @@ struct Clause {
 class Generator {
   public:
     explicit Generator(const ActionInventory& inv) : inv_(inv) {
-        for (size_t i = 0; i < inv.couplings.size(); ++i) by_trigger_[inv.couplings[i].trigger].push_back(int(i));
+        for (size_t i = 0; i < inv.couplings.size(); ++i)
+            by_trigger_[inv.couplings[i].trigger].push_back(int(i));
         for (int i = 0; i < int(inv.primitives.size()); ++i) {
             if (!inv.primitives[i].rest) {
                 by_part_[inv.primitives[i].part].push_back(i);
@@ -175,7 +176,8 @@ class Generator {
             const bool heldout = force_phrasing && i == 0;
             if (plan[i].action.composition) {
                 const Composition& c = inv_.compositions[plan[i].action.index];
-                const auto& list = heldout && !c.heldout_templates.empty() ? c.heldout_templates : c.phrasing_templates;
+                const auto& list =
+                    heldout && !c.heldout_templates.empty() ? c.heldout_templates : c.phrasing_templates;
                 templates[i] = &list[rng.Below(int(list.size()))];
                 sides[i] = c.side;
                 s->composition = c.id;
@@ -186,7 +188,8 @@ class Generator {
                 }
             } else {
                 const Primitive& pr = inv_.primitives[plan[i].action.index];
-                const auto& list = heldout && !pr.heldout_templates.empty() ? pr.heldout_templates : pr.phrasing_templates;
+                const auto& list =
+                    heldout && !pr.heldout_templates.empty() ? pr.heldout_templates : pr.phrasing_templates;
                 const int k = rng.Below(int(list.size()));
                 templates[i] = &list[k];
                 sides[i] = pr.side;
@@ -195,8 +198,8 @@ class Generator {
             }
         }
 
-        // Sometimes an explicit rest ("with the arms at the sides"): those parts stay "do nothing" and take no
-        // coupling either.
+        // Sometimes an explicit rest ("with the arms at the sides"): those parts stay "do nothing" and take
+        // no coupling either.
         std::array<bool, body::kNumParts> explicit_rest{};
         const std::string* with_rest = nullptr;
         if (rng.Chance(0.15) && s->composition != "body.stand_still") {
@@ -230,11 +233,13 @@ class Generator {
             if (it == by_trigger_.end()) continue;
             for (int ci : it->second) {
                 const Coupling& c = inv_.couplings[ci];
-                if (c.once && std::find(s->couplings.begin(), s->couplings.end(), c.id) != s->couplings.end()) continue;
+                if (c.once && std::find(s->couplings.begin(), s->couplings.end(), c.id) != s->couplings.end())
+                    continue;
                 bool applied = false;
                 for (const auto& d : c.joints) {
-                    const Eigen::Vector3d v = d.mean + d.spread.cwiseProduct(
-                                                           Eigen::Vector3d(rng.Symmetric(), rng.Symmetric(), rng.Symmetric()));
+                    const Eigen::Vector3d v =
+                        d.mean + d.spread.cwiseProduct(
+                                     Eigen::Vector3d(rng.Symmetric(), rng.Symmetric(), rng.Symmetric()));
                     const int owner = body::kSmplJointPart[d.joint];
                     if (s->actions[owner] != inv_.rest[owner] || explicit_rest[owner]) continue;
                     offsets[d.joint] += v;
@@ -262,8 +267,9 @@ class Generator {
         return it->second[k] + rest;
     }
 
-    std::string Sentence(Rng& rng, const std::vector<Clause>& plan, const std::vector<const std::string*>& templates,
-                         const std::vector<Side>& sides, const std::string* with_rest) const {
+    std::string Sentence(Rng& rng, const std::vector<Clause>& plan,
+                         const std::vector<const std::string*>& templates, const std::vector<Side>& sides,
+                         const std::string* with_rest) const {
         const double t = rng.Uniform();
         const Tense tense = t < 0.5 ? kPresent : t < 0.68 ? kProgressive : t < 0.83 ? kPast : kImperative;
         std::string subject, poss = "the";
@@ -275,10 +281,14 @@ class Generator {
         } else {
             poss = "your";
         }
-        const Form main = tense == kPresent ? kThird : tense == kProgressive ? kIng : tense == kPast ? kPastForm : kBase;
+        const Form main = tense == kPresent       ? kThird
+                          : tense == kProgressive ? kIng
+                          : tense == kPast        ? kPastForm
+                                                  : kBase;
         const Form also = tense == kProgressive ? kIng : main;  // the form after "and"
         std::vector<std::string> c;
-        for (size_t i = 0; i < plan.size(); ++i) c.push_back(Conjugate(*templates[i], sides[i], poss, i == 0 ? main : also));
+        for (size_t i = 0; i < plan.size(); ++i)
+            c.push_back(Conjugate(*templates[i], sides[i], poss, i == 0 ? main : also));
         auto ing = [&](size_t i) { return Conjugate(*templates[i], sides[i], poss, kIng); };
         std::string body = c[0];
         if (plan.size() == 2) {
@@ -286,12 +296,13 @@ class Generator {
             body += j == 0 ? " and " + c[1] : j == 1 ? " while " + ing(1) : ", " + ing(1);
         } else if (plan.size() == 3) {
             const int j = rng.Below(3);
-            body += j == 0 ? ", " + c[1] + " and " + c[2]
-                  : j == 1 ? " and " + c[1] + " while " + ing(2)
-                           : ", " + c[1] + ", and " + c[2];
+            body += j == 0   ? ", " + c[1] + " and " + c[2]
+                    : j == 1 ? " and " + c[1] + " while " + ing(2)
+                             : ", " + c[1] + ", and " + c[2];
         }
         if (with_rest) body += " " + ExpandTemplate(*with_rest, Side::kNone, poss);
-        std::string text = tense == kImperative ? body : subject + (tense == kProgressive ? " is " : " ") + body;
+        std::string text =
+            tense == kImperative ? body : subject + (tense == kProgressive ? " is " : " ") + body;
         if (rng.Chance(0.3) && text[0] >= 'a' && text[0] <= 'z') text[0] = char(text[0] - 'a' + 'A');
         if (rng.Chance(0.4)) text += ".";
         return text;
@@ -368,7 +379,8 @@ void SamplePart(const ActionInventory& inv, int part, int primitive, Rng& rng, c
     const Primitive& def = inv.primitives[prim.definition];
     const Primitive& rest = inv.primitives[inv.primitives[inv.rest[part]].definition];
     const bool mirror = prim.mirrored;
-    const int def_part = mirror && (part == body::kRightArm || part == body::kRightLeg) ? MirrorPart(part) : part;
+    const int def_part =
+        mirror && (part == body::kRightArm || part == body::kRightLeg) ? MirrorPart(part) : part;
     for (int j : PartJoints(def_part)) {
         const JointDistribution* d = nullptr;
         for (const auto& x : def.joints) {
@@ -413,7 +425,8 @@ std::vector<PoseSample> GenerateSplit(const ActionInventory& inv, uint64_t seed,
     const Generator gen(inv);
     std::vector<PoseSample> out(static_cast<size_t>(count));
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, count, 256), [&](const tbb::blocked_range<int64_t>& r) {
-        for (int64_t i = r.begin(); i < r.end(); ++i) out[static_cast<size_t>(i)] = gen.Generate(seed, split, i);
+        for (int64_t i = r.begin(); i < r.end(); ++i)
+            out[static_cast<size_t>(i)] = gen.Generate(seed, split, i);
     });
     return out;
 }

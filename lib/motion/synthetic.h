@@ -1,6 +1,6 @@
 // The embedded choreography corpus: (sentence, six part texts, SMPL pose) triples generated from the action
-// inventory, with the couplings only the whole text implies, natural sentence variety and generalisation splits.
-// Every sample comes from its own random stream derived from (seed, split, index), so a corpus is
+// inventory, with the couplings only the whole text implies, natural sentence variety and generalisation
+// splits. Every sample comes from its own random stream derived from (seed, split, index), so a corpus is
 // bit-reproducible from the seed and independent of the thread count and of the other samples.
 #pragma once
 
@@ -19,7 +19,7 @@ class Rng {
   public:
     explicit Rng(uint64_t state) : state_(state) {}
     uint64_t Next();
-    double Uniform();                           // [0, 1)
+    double Uniform();                                 // [0, 1)
     double Symmetric() { return 2 * Uniform() - 1; }  // [-1, 1)
     int Below(int n) { return static_cast<int>(Next() % static_cast<uint64_t>(n)); }
     bool Chance(double p) { return Uniform() < p; }
@@ -39,12 +39,12 @@ constexpr uint8_t kHeldoutPhrasing = 1;     // a phrasing never used in train/va
 constexpr uint8_t kHeldoutCombination = 2;  // a pair of actions never seen together in train
 
 struct PoseSample {
-    std::array<float, body::kSmplPoseDim> pose{};      // axis-angle, DESIGN §3 joint order
-    std::array<double, body::kSmplPoseDim> euler{};    // the Euler angles (degrees) each joint was built from
+    std::array<float, body::kSmplPoseDim> pose{};    // axis-angle, DESIGN §3 joint order
+    std::array<double, body::kSmplPoseDim> euler{};  // the Euler angles (degrees) each joint was built from
     std::array<float, 10> betas{};
-    std::array<int, body::kNumParts> actions{};        // primitive index per part
-    std::string composition;                            // composition id, or empty
-    std::string text;                                   // the sentence
+    std::array<int, body::kNumParts> actions{};           // primitive index per part
+    std::string composition;                              // composition id, or empty
+    std::string text;                                     // the sentence
     std::array<std::string, body::kNumParts> part_texts;  // ground truth ("do nothing" at rest)
     int split = kTrain;
     uint8_t heldout = 0;
@@ -62,9 +62,9 @@ struct ClauseAction {
 int HeldoutSplitOfPair(const ActionInventory& inv, const ClauseAction& a, const ClauseAction& b);
 
 // Samples one part's joints for primitive `primitive` (of that part) into `sample` (pose and euler), adding
-// `offsets` (world-side Euler degrees per joint, may be null) before clamping to the limits. Right-side parts and
-// mirrored primitives are sampled from their definition and mirrored, so a mirror pair fed the same stream gives
-// exactly mirrored joints.
+// `offsets` (world-side Euler degrees per joint, may be null) before clamping to the limits. Right-side parts
+// and mirrored primitives are sampled from their definition and mirrored, so a mirror pair fed the same
+// stream gives exactly mirrored joints.
 void SamplePart(const ActionInventory& inv, int part, int primitive, Rng& rng,
                 const std::array<Eigen::Vector3d, body::kNumSmplJoints>* offsets, PoseSample* sample);
 

@@ -44,24 +44,34 @@ bool Is(const std::vector<std::string>& w, size_t i, std::initializer_list<const
 
 std::string PreprocessCaption(const std::string& caption) {
     static const std::vector<std::vector<std::string>> subjects = {
-        {"a", "person"}, {"the", "person"}, {"a", "man"}, {"the", "man"}, {"a", "woman"}, {"the", "woman"},
-        {"someone"}, {"somebody"}, {"a", "human"}, {"the", "human"}, {"a", "figure"}, {"the", "figure"},
-        {"a", "character"}, {"the", "character"}, {"a", "guy"}, {"the", "guy"}, {"a", "boy"}, {"a", "girl"},
-        {"a", "player"}, {"an", "individual"}, {"he"}, {"she"}, {"they"}, {"person"}, {"man"}, {"woman"}};
+        {"a", "person"},  {"the", "person"}, {"a", "man"},       {"the", "man"},       {"a", "woman"},
+        {"the", "woman"}, {"someone"},       {"somebody"},       {"a", "human"},       {"the", "human"},
+        {"a", "figure"},  {"the", "figure"}, {"a", "character"}, {"the", "character"}, {"a", "guy"},
+        {"the", "guy"},   {"a", "boy"},      {"a", "girl"},      {"a", "player"},      {"an", "individual"},
+        {"he"},           {"she"},           {"they"},           {"person"},           {"man"},
+        {"woman"}};
     std::vector<std::string> w = Words(caption);
     std::vector<std::string> out;
     bool subject_done = false;
     for (size_t i = 0; i < w.size();) {
         // Temporal markers.
-        if (Is(w, i, {"after", "that"})) { i += 2; continue; }
-        if (Is(w, i, {"and", "then"})) { out.push_back("and"); i += 2; continue; }
+        if (Is(w, i, {"after", "that"})) {
+            i += 2;
+            continue;
+        }
+        if (Is(w, i, {"and", "then"})) {
+            out.push_back("and");
+            i += 2;
+            continue;
+        }
         if (w[i] == "then" || w[i] == "finally" || w[i] == "afterwards" || w[i] == "lastly" ||
-            (w[i] == "first" && (i == 0 || out.empty() || out.back() == "," || out.back() == "and" || out.back() == "person"))) {
+            (w[i] == "first" &&
+             (i == 0 || out.empty() || out.back() == "," || out.back() == "and" || out.back() == "person"))) {
             ++i;
             continue;
         }
-        if ((w[i] == "starts" || w[i] == "begins" || w[i] == "started" || w[i] == "began") && i + 2 < w.size() &&
-            w[i + 1] == "to") {
+        if ((w[i] == "starts" || w[i] == "begins" || w[i] == "started" || w[i] == "began") &&
+            i + 2 < w.size() && w[i + 1] == "to") {
             out.push_back(parse::ThirdPerson(w[i + 2]));
             i += 3;
             continue;
@@ -73,7 +83,8 @@ std::string PreprocessCaption(const std::string& caption) {
         }
         // The subject: the first one becomes "a person", later pronouns "the person".
         bool matched = false;
-        if (out.empty() || out.back() == "," || out.back() == "and" || out.back() == "." || out.back() == "while") {
+        if (out.empty() || out.back() == "," || out.back() == "and" || out.back() == "." ||
+            out.back() == "while") {
             for (const auto& s : subjects) {
                 size_t k = 0;
                 while (k < s.size() && i + k < w.size() && w[i + k] == s[k]) ++k;
@@ -114,7 +125,8 @@ std::string PreprocessCaption(const std::string& caption) {
             text += t;
             continue;
         }
-        if (t == "and" && !text.empty() && text.size() >= 4 && text.compare(text.size() - 4, 4, " and") == 0) continue;
+        if (t == "and" && !text.empty() && text.size() >= 4 && text.compare(text.size() - 4, 4, " and") == 0)
+            continue;
         if (!text.empty()) text += ' ';
         text += t;
     }

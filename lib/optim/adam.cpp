@@ -41,10 +41,12 @@ void Adam::SetLearningRate(int group, double learning_rate) {
 void Adam::SetColumnScale(int group, std::vector<float> scale) {
     Group& g = groups_[group];
     if (static_cast<int>(scale.size()) != g.row_size) {
-        throw Error("Adam: column scale of group '" + g.name + "' needs " + std::to_string(g.row_size) + " values");
+        throw Error("Adam: column scale of group '" + g.name + "' needs " + std::to_string(g.row_size) +
+                    " values");
     }
     for (float v : scale) {
-        if (!(v >= 0) || !std::isfinite(v)) throw Error("Adam: column scales must be finite and non-negative");
+        if (!(v >= 0) || !std::isfinite(v))
+            throw Error("Adam: column scales must be finite and non-negative");
     }
     g.column_scale = std::move(scale);
 }
@@ -71,15 +73,16 @@ void Adam::Step(const std::vector<float*>& params, const std::vector<const float
         const int64_t n = g.rows * g.row_size;
         const float* cs = g.column_scale.empty() ? nullptr : g.column_scale.data();
         const int rs = g.row_size;
-        tbb::parallel_for(tbb::blocked_range<int64_t>(0, n, 16384), [&](const tbb::blocked_range<int64_t>& r) {
-            for (int64_t i = r.begin(); i < r.end(); ++i) {
-                const float gr = dp[i];
-                m[i] = fb1 * m[i] + (1.0f - fb1) * gr;
-                v[i] = fb2 * v[i] + (1.0f - fb2) * gr * gr;
-                const float s = cs ? step * cs[i % rs] : step;
-                p[i] -= s * m[i] / (std::sqrt(v[i]) + eps);
-            }
-        });
+        tbb::parallel_for(tbb::blocked_range<int64_t>(0, n, 16384),
+                          [&](const tbb::blocked_range<int64_t>& r) {
+                              for (int64_t i = r.begin(); i < r.end(); ++i) {
+                                  const float gr = dp[i];
+                                  m[i] = fb1 * m[i] + (1.0f - fb1) * gr;
+                                  v[i] = fb2 * v[i] + (1.0f - fb2) * gr * gr;
+                                  const float s = cs ? step * cs[i % rs] : step;
+                                  p[i] -= s * m[i] / (std::sqrt(v[i]) + eps);
+                              }
+                          });
     }
 }
 

@@ -11,7 +11,7 @@ namespace gh::optim {
 
 struct AdamOptions {
     double beta1 = 0.9;
-    double beta2 = 0.99;   // FocalGaussian's β = (0.9, 0.99)
+    double beta2 = 0.99;     // FocalGaussian's β = (0.9, 0.99)
     double epsilon = 1e-15;  // as 3DGS (Gaussian parameters have tiny gradients)
 };
 

@@ -63,7 +63,8 @@ Schedule Schedule::Parse(const std::string& text, const std::string& what) {
 double Schedule::At(int64_t step) const {
     if (kind == Kind::kConstant || step <= start_step) return start;
     if (step >= end_step) return end;
-    const double progress = static_cast<double>(step - start_step) / static_cast<double>(end_step - start_step);
+    const double progress =
+        static_cast<double>(step - start_step) / static_cast<double>(end_step - start_step);
     const double f = kind == Kind::kLinear ? progress : std::sqrt(progress);
     return start + (end - start) * f;
 }

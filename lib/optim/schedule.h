@@ -9,7 +9,8 @@ namespace gh::optim {
 
 // A value that moves with the iteration: constant, linear between two steps (threestudio's
 // [start_step, start_value, end_value, end_step]: start_value until start_step, end_value from end_step), or
-// "sqrt" annealing from start_value to end_value over [start_step, end_step] (value − (start − end)·√progress).
+// "sqrt" annealing from start_value to end_value over [start_step, end_step] (value − (start −
+// end)·√progress).
 struct Schedule {
     enum class Kind { kConstant, kLinear, kSqrt };
     Kind kind = Kind::kConstant;

@@ -12,8 +12,8 @@
 namespace gh::parse {
 
 struct LlmOptions {
-    std::string url;          // http://HOST:PORT (→ /v1/chat/completions) or a full …/chat/completions URL
-    std::string model;        // "model" in the request
+    std::string url;    // http://HOST:PORT (→ /v1/chat/completions) or a full …/chat/completions URL
+    std::string model;  // "model" in the request
     std::string api_key_env;  // environment variable holding a bearer token; empty = no Authorization
     double timeout_s = 30;    // one request, connect to last byte
     int retries = 2;          // extra attempts after an invalid answer or a 5xx / 429 status

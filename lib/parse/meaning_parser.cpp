@@ -58,10 +58,10 @@ std::string ReplaceAll(std::string s, const std::string& from, const std::string
 // used (LoadSynonyms drops them), so the corpus's held-out split stays unseen.
 const std::map<std::string, std::string>& SynonymTable() {
     static const std::map<std::string, std::string> table = {
-        {"stare", "look"},   {"peer", "look"},  {"peek", "look"},     {"glare", "look"},  {"watch", "look"},
-        {"wander", "walk"},  {"amble", "walk"}, {"saunter", "walk"},  {"pace", "walk"},   {"trudge", "walk"},
-        {"hike", "walk"},    {"bounce", "jump"}, {"bound", "jump"},   {"vault", "jump"},  {"hunch", "bend"},
-        {"stoop", "bend"},   {"slump", "bend"},
+        {"stare", "look"},  {"peer", "look"},   {"peek", "look"},    {"glare", "look"}, {"watch", "look"},
+        {"wander", "walk"}, {"amble", "walk"},  {"saunter", "walk"}, {"pace", "walk"},  {"trudge", "walk"},
+        {"hike", "walk"},   {"bounce", "jump"}, {"bound", "jump"},   {"vault", "jump"}, {"hunch", "bend"},
+        {"stoop", "bend"},  {"slump", "bend"},
     };
     return table;
 }
@@ -69,10 +69,10 @@ const std::map<std::string, std::string>& SynonymTable() {
 // Prepositions that open an adjunct ("at the sky", "to a neighbour", "in prayer"): a phrase of these with no
 // body part in it says where or why, not what moves, and the clause is also matched without it.
 const std::set<std::string>& AdjunctPrepositions() {
-    static const std::set<std::string> preps = {"at",    "to",    "toward", "towards", "through", "into",
-                                                "in",    "for",   "from",   "behind",  "along",   "around",
-                                                "past",  "over",  "under",  "near",    "like",    "onto",
-                                                "on",    "down",  "across", "beside",  "by",      "against"};
+    static const std::set<std::string> preps = {"at",   "to",   "toward", "towards", "through", "into",
+                                                "in",   "for",  "from",   "behind",  "along",   "around",
+                                                "past", "over", "under",  "near",    "like",    "onto",
+                                                "on",   "down", "across", "beside",  "by",      "against"};
     return preps;
 }
 
@@ -162,7 +162,8 @@ struct MeaningParser::Impl {
             // A body part after a preposition of direction is where one looks or aims ("over his left
             // shoulder", "at his feet"); after one of contact ("on the hips", "across the chest") it is
             // the pose itself, and that phrase stays.
-            static const std::set<std::string> direction = {"over", "behind", "past", "toward", "towards", "at"};
+            static const std::set<std::string> direction = {"over",   "behind",  "past",
+                                                            "toward", "towards", "at"};
             if ((!part || direction.count(w[i])) && j > i + 1) pps.push_back({i, j});
             i = j - 1;
         }
@@ -341,8 +342,9 @@ SideInfo Sides(const RuleClause& c) {
     for (size_t i = 0; i < c.words.size(); ++i) {
         const std::string& w = c.words[i];
         if ((w == "left" || w == "right") && s.sides.empty()) {
-            const bool on = [&](size_t j) { return j < i && (c.words[j] == "on" || c.words[j] == "onto"); }(
-                i >= 1 && c.words[i - 1] == "the" ? i - 2 : i - 1);
+            const bool on = [&](size_t j) {
+                return j < i && (c.words[j] == "on" || c.words[j] == "onto");
+            }(i >= 1 && c.words[i - 1] == "the" ? i - 2 : i - 1);
             s.on_side = on;
         }
         if (w == "left") s.sides.push_back(Side::kLeft);
@@ -431,8 +433,8 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
     const Impl& m = *impl_;
     struct Piece {
         size_t prompt, clause;
-        size_t begin, end;  // word span of the clause's words (with a reused verb prefixed)
-        int group;          // 0 the whole clause, 1 its head before "with", 2 the "with …" tail
+        size_t begin, end;     // word span of the clause's words (with a reused verb prefixed)
+        int group;             // 0 the whole clause, 1 its head before "with", 2 the "with …" tail
         size_t text0, ntexts;  // its variants' rows in `texts` (the best one stands for the piece)
     };
     std::vector<RuleAnalysis> analyses;

@@ -13,9 +13,9 @@ namespace gh::parse {
 // One clause as the rules saw it, for backends that reinterpret clauses (the meaning matcher).
 struct RuleClause {
     std::vector<std::string> words;  // lower-cased, possessives → "the", no punctuation
-    std::string reused_verb;         // the previous clause's verb when this one has none ("… and the right leg")
-    bool has_verb = false;           // a lexicon verb starts or occurs in it
-    bool negated = false;            // "without moving the arms", "keeping the head still"
+    std::string reused_verb;  // the previous clause's verb when this one has none ("… and the right leg")
+    bool has_verb = false;    // a lexicon verb starts or occurs in it
+    bool negated = false;     // "without moving the arms", "keeping the head still"
     std::vector<std::string> movers;  // part categories it names as movers: head, torso, arm, leg
     bool plural = false;              // a plural or "both" limb mention ("arms", "both legs")
     struct Assignment {

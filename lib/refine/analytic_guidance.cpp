@@ -60,7 +60,8 @@ void AnalyticGuidance::Evaluate(const GuidanceRequest& request, GuidanceResult* 
         const double s2 = ab * m.options.sigma * m.options.sigma + (1 - ab);
         SeededNoise(gv.seed, n, &m.noise);
         m.z.resize(n);
-        for (int64_t i = 0; i < n; ++i) m.z[i] = static_cast<float>(sa * (2.0 * gv.rgb[i] - 1.0) + sn * m.noise[i]);
+        for (int64_t i = 0; i < n; ++i)
+            m.z[i] = static_cast<float>(sa * (2.0 * gv.rgb[i] - 1.0) + sn * m.noise[i]);
         // Squared distances of z_t to each noised mode, in double (a 512² image has 786k terms).
         std::vector<double> d2(K, 0.0);
         tbb::parallel_for(0, K, [&](int k) {
@@ -85,15 +86,17 @@ void AnalyticGuidance::Evaluate(const GuidanceRequest& request, GuidanceResult* 
         auto denoise = [&](const std::vector<double>& r, std::vector<float>& eps) {
             eps.resize(n);
             const double c = sn / s2;
-            tbb::parallel_for(tbb::blocked_range<int64_t>(0, n, 1 << 14), [&](const tbb::blocked_range<int64_t>& rg) {
-                for (int64_t i = rg.begin(); i < rg.end(); ++i) {
-                    double acc = 0;
-                    for (int k = 0; k < K; ++k) {
-                        if (r[k] != 0) acc += r[k] * (m.z[i] - sa * (2.0 * m.mode_renders[k].rgb[i] - 1.0));
+            tbb::parallel_for(
+                tbb::blocked_range<int64_t>(0, n, 1 << 14), [&](const tbb::blocked_range<int64_t>& rg) {
+                    for (int64_t i = rg.begin(); i < rg.end(); ++i) {
+                        double acc = 0;
+                        for (int k = 0; k < K; ++k) {
+                            if (r[k] != 0)
+                                acc += r[k] * (m.z[i] - sa * (2.0 * m.mode_renders[k].rgb[i] - 1.0));
+                        }
+                        eps[i] = static_cast<float>(c * acc);
                     }
-                    eps[i] = static_cast<float>(c * acc);
-                }
-            });
+                });
         };
         denoise(responsibilities(0, 1), m.eps_cond);
         denoise(responsibilities(0, K), m.eps_uncond);
@@ -101,9 +104,9 @@ void AnalyticGuidance::Evaluate(const GuidanceRequest& request, GuidanceResult* 
         if (has_negative) denoise(responsibilities(1, K), m.eps_neg);
         result->grad_rgb[b].resize(n);
         // x' = 2x − 1: dL/dx = 2 dL/dx'; divided by the batch as DESIGN §6's grad_image is.
-        result->loss[b] = CombineSds(m.options.sds, gv.timestep, ab, n, m.eps_cond.data(), m.eps_uncond.data(),
-                                     has_negative ? m.eps_neg.data() : nullptr, m.noise.data(), 2.0 / B,
-                                     result->grad_rgb[b].data());
+        result->loss[b] = CombineSds(m.options.sds, gv.timestep, ab, n, m.eps_cond.data(),
+                                     m.eps_uncond.data(), has_negative ? m.eps_neg.data() : nullptr,
+                                     m.noise.data(), 2.0 / B, result->grad_rgb[b].data());
         psnr_sum += Psnr(gv.rgb, m.mode_renders[0].rgb.data(), n);
     }
     result->diagnostics["psnr_mode"] = B > 0 ? psnr_sum / B : 0;

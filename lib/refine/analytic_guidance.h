@@ -1,6 +1,6 @@
-// `--guide analytic`: score distillation against a prior whose score is known in closed form, so the whole SDS
-// path (noising, classifier-free guidance, w(t), NFSD) can be checked without diffusion weights (DESIGN §4:
-// "SDS with it must converge to a mixture mode").
+// `--guide analytic`: score distillation against a prior whose score is known in closed form, so the whole
+// SDS path (noising, classifier-free guidance, w(t), NFSD) can be checked without diffusion weights (DESIGN
+// §4: "SDS with it must converge to a mixture mode").
 //
 // The prior over a view's image is a Gaussian mixture Σ_k π_k N(μ_k, σ² I) in the denoiser's space
 // x' = 2x − 1, whose modes μ_k are the reference Gaussian sets rendered from that view's camera. Noised,
@@ -20,8 +20,8 @@ namespace gh::refine {
 
 struct AnalyticOptions {
     std::vector<io::GaussianCloud> references;  // [0]: the conditional mode; at least one
-    bool grey_mode = true;      // also a mode: reference 0's geometry in uniform grey (unconditional only)
-    double sigma = 0.02;        // component standard deviation in x' units
+    bool grey_mode = true;  // also a mode: reference 0's geometry in uniform grey (unconditional only)
+    double sigma = 0.02;    // component standard deviation in x' units
     SdsOptions sds;
     splat::RenderOptions render;  // how the modes are rendered (background as the loop's)
 };

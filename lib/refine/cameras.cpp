@@ -10,9 +10,10 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Which focal region each body part belongs to (P order: head, left_arm, right_arm, torso, left_leg, right_leg).
-constexpr std::array<int, 6> kPartRegion = {int(Focus::kHead), int(Focus::kArms), int(Focus::kArms),
-                                            -1,                int(Focus::kLegs), int(Focus::kLegs)};
+// Which focal region each body part belongs to (P order: head, left_arm, right_arm, torso, left_leg,
+// right_leg).
+constexpr std::array<int, 6> kPartRegion = {int(Focus::kHead), int(Focus::kArms), int(Focus::kArms), -1,
+                                            int(Focus::kLegs), int(Focus::kLegs)};
 
 double Uniform(std::mt19937_64& rng, double lo, double hi) {
     if (hi <= lo) return lo;
@@ -23,10 +24,14 @@ double Uniform(std::mt19937_64& rng, double lo, double hi) {
 
 const char* FocusName(Focus focus) {
     switch (focus) {
-        case Focus::kBody: return "body";
-        case Focus::kHead: return "head";
-        case Focus::kArms: return "arms";
-        case Focus::kLegs: return "legs";
+        case Focus::kBody:
+            return "body";
+        case Focus::kHead:
+            return "head";
+        case Focus::kArms:
+            return "arms";
+        case Focus::kLegs:
+            return "legs";
     }
     return "?";
 }
@@ -75,8 +80,8 @@ CameraMode ParseCameraMode(const std::string& name) {
 void CameraOptions::Check() const {
     auto range = [](double lo, double hi, const char* what, double min, double max) {
         if (!(lo <= hi) || !(lo >= min) || !(hi <= max) || !std::isfinite(lo) || !std::isfinite(hi)) {
-            throw UsageError(std::string(what) + ": range must be ordered and within [" + std::to_string(min) +
-                             ", " + std::to_string(max) + "]");
+            throw UsageError(std::string(what) + ": range must be ordered and within [" +
+                             std::to_string(min) + ", " + std::to_string(max) + "]");
         }
     };
     if (size < 8 || size > 4096) throw UsageError("--size must lie in [8, 4096]");
@@ -109,8 +114,8 @@ View CameraSampler::Make(double azimuth, double elevation, double distance, doub
     v.distance = distance;
     v.fov_y_deg = fov;
     v.focus = focus;
-    v.camera = splat::OrbitCamera(azimuth, elevation, distance, regions_.centre[int(focus)], fov, options_.size,
-                                  options_.size);
+    v.camera = splat::OrbitCamera(azimuth, elevation, distance, regions_.centre[int(focus)], fov,
+                                  options_.size, options_.size);
     return v;
 }
 
@@ -121,7 +126,8 @@ std::vector<View> CameraSampler::Sample(int64_t iteration, int count, std::mt199
     for (int i = 0; i < count; ++i) {
         if (o.mode == CameraMode::kFixed) {
             const int k = static_cast<int>((iteration * count + i) % 8);
-            views.push_back(Make(45.0 * k, k % 2 == 0 ? 15.0 : -15.0, o.fixed_radius, o.fixed_fov, Focus::kBody));
+            views.push_back(
+                Make(45.0 * k, k % 2 == 0 ? 15.0 : -15.0, o.fixed_radius, o.fixed_fov, Focus::kBody));
             continue;
         }
         // Draw order is fixed (focus, azimuth, elevation, distance, fov) so a seed gives the same views.
@@ -154,9 +160,11 @@ std::vector<View> CameraSampler::Sample(int64_t iteration, int count, std::mt199
 std::vector<View> CameraSampler::Turntable(int count) const {
     std::vector<View> views;
     const bool fixed = options_.mode == CameraMode::kFixed;
-    const double distance = fixed ? options_.fixed_radius : 0.5 * (options_.distance_min + options_.distance_max);
+    const double distance =
+        fixed ? options_.fixed_radius : 0.5 * (options_.distance_min + options_.distance_max);
     const double fov = fixed ? options_.fixed_fov : 0.5 * (options_.fov_min + options_.fov_max);
-    for (int i = 0; i < count; ++i) views.push_back(Make(360.0 * i / count, 15.0, distance, fov, Focus::kBody));
+    for (int i = 0; i < count; ++i)
+        views.push_back(Make(360.0 * i / count, 15.0, distance, fov, Focus::kBody));
     return views;
 }
 

@@ -1,10 +1,9 @@
 // The cameras a refinement iteration renders: seed 000's fixed ring, threestudio-style random cameras and
-// FocalGaussian's hybrid sampling (seed 001: full body, head, arms or legs with probability 0.25 each, the local
-// cameras aimed at the part's centre and zoomed in). Conventions: DESIGN.md §3 (splat::OrbitCamera).
+// FocalGaussian's hybrid sampling (seed 001: full body, head, arms or legs with probability 0.25 each, the
+// local cameras aimed at the part's centre and zoomed in). Conventions: DESIGN.md §3 (splat::OrbitCamera).
 #pragma once
 
 #include <Eigen/Core>
-
 #include <array>
 #include <cstdint>
 #include <random>
@@ -22,7 +21,7 @@ const char* FocusName(Focus focus);
 
 struct View {
     splat::Camera camera;
-    double azimuth_deg = 0;    // DESIGN §3: 0 = front, positive toward the body's left
+    double azimuth_deg = 0;  // DESIGN §3: 0 = front, positive toward the body's left
     double elevation_deg = 0;
     double distance = 0;
     double fov_y_deg = 0;
@@ -43,7 +42,7 @@ CameraMode ParseCameraMode(const std::string& name);  // "fixed", "random", "hyb
 
 struct CameraOptions {
     CameraMode mode = CameraMode::kHybrid;
-    int size = 512;                                     // square renders
+    int size = 512;  // square renders
     // kFixed: seed 000's 8 cameras on a sphere of radius 3 (azimuths every 45°, elevations alternating
     // +15° / −15°), fixed_fov vertical field of view.
     double fixed_radius = 3.0, fixed_fov = 40.0;

@@ -4,8 +4,8 @@
 #include <CGAL/AABB_tree.h>
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
-#include <Eigen/Geometry>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -35,8 +35,12 @@ double Sigmoid(double x) { return 1 / (1 + std::exp(-x)); }
 
 }  // namespace
 
-bool DensifyOptions::DensifyAt(int64_t it) const { return Scheduled(it, densify_from, densify_until, densify_every); }
-bool DensifyOptions::PruneOnlyAt(int64_t it) const { return Scheduled(it, prune_from, prune_until, prune_every); }
+bool DensifyOptions::DensifyAt(int64_t it) const {
+    return Scheduled(it, densify_from, densify_until, densify_every);
+}
+bool DensifyOptions::PruneOnlyAt(int64_t it) const {
+    return Scheduled(it, prune_from, prune_until, prune_every);
+}
 
 void DensifyStats::Reset(int64_t count) {
     sum_.assign(static_cast<size_t>(count), 0.0);
@@ -77,8 +81,9 @@ Eigen::Vector3d BoundPosition(const BodySurface& s, int32_t face, float b0, floa
     return b0 * a + b1 * b + (1.0 - b0 - b1) * c + offset * FaceNormal(a, b, c);
 }
 
-void BindToSurface(const BodySurface& s, const std::vector<Eigen::Vector3d>& points, std::vector<int32_t>* face,
-                   std::vector<float>* b0, std::vector<float>* b1, std::vector<float>* offset) {
+void BindToSurface(const BodySurface& s, const std::vector<Eigen::Vector3d>& points,
+                   std::vector<int32_t>* face, std::vector<float>* b0, std::vector<float>* b1,
+                   std::vector<float>* offset) {
     std::vector<Triangle> tris;
     tris.reserve(static_cast<size_t>(s.faces.rows()));
     for (Eigen::Index f = 0; f < s.faces.rows(); ++f) {
@@ -104,7 +109,8 @@ void BindToSurface(const BodySurface& s, const std::vector<Eigen::Vector3d>& poi
         const Eigen::Vector3d v0 = b - a, v1 = c - a, v2 = q - a;
         const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0), d21 = v2.dot(v1);
         const double den = d00 * d11 - d01 * d01;
-        double wb = den != 0 ? (d11 * d20 - d01 * d21) / den : 0, wc = den != 0 ? (d00 * d21 - d01 * d20) / den : 0;
+        double wb = den != 0 ? (d11 * d20 - d01 * d21) / den : 0,
+               wc = den != 0 ? (d00 * d21 - d01 * d20) / den : 0;
         wb = std::clamp(wb, 0.0, 1.0);
         wc = std::clamp(wc, 0.0, 1.0 - wb);
         (*face)[i] = f;
@@ -129,7 +135,8 @@ DensifyReport Densify(const DensifyOptions& o, bool prune_only, const std::vecto
         return std::exp(std::max({c.log_scales[3 * i], c.log_scales[3 * i + 1], c.log_scales[3 * i + 2]}));
     };
     if (!prune_only) {
-        if (static_cast<int64_t>(mean_grad.size()) != n) throw Error("densify: gradient statistics for another set");
+        if (static_cast<int64_t>(mean_grad.size()) != n)
+            throw Error("densify: gradient statistics for another set");
         std::vector<int64_t> candidates;
         for (int64_t i = 0; i < n; ++i) {
             if (mean_grad[i] >= o.grad_threshold) candidates.push_back(i);
@@ -187,7 +194,8 @@ DensifyReport Densify(const DensifyOptions& o, bool prune_only, const std::vecto
         Eigen::Vector3d mu(c.means[3 * i], c.means[3 * i + 1], c.means[3 * i + 2]);
         for (int k = 0; k < 3; ++k) add.log_scales[3 * j + k] = c.log_scales[3 * i + k];
         if (is_split) {
-            const Eigen::Quaterniond q(c.quats[4 * i], c.quats[4 * i + 1], c.quats[4 * i + 2], c.quats[4 * i + 3]);
+            const Eigen::Quaterniond q(c.quats[4 * i], c.quats[4 * i + 1], c.quats[4 * i + 2],
+                                       c.quats[4 * i + 3]);
             const Eigen::Vector3d s(std::exp(c.log_scales[3 * i]), std::exp(c.log_scales[3 * i + 1]),
                                     std::exp(c.log_scales[3 * i + 2]));
             const Eigen::Vector3d e(normal(rng), normal(rng), normal(rng));
@@ -201,7 +209,8 @@ DensifyReport Densify(const DensifyOptions& o, bool prune_only, const std::vecto
         add.binding.part.resize(m);
         for (int64_t j = 0; j < m; ++j) add.binding.part[j] = c.binding.part[parent[j]];
         if (surface) {
-            BindToSurface(*surface, points, &add.binding.face, &add.binding.b0, &add.binding.b1, &add.binding.offset);
+            BindToSurface(*surface, points, &add.binding.face, &add.binding.b0, &add.binding.b1,
+                          &add.binding.offset);
         } else {
             for (int64_t j = 0; j < m; ++j) {
                 add.binding.face.push_back(c.binding.face[parent[j]]);
@@ -259,7 +268,8 @@ DensifyReport Densify(const DensifyOptions& o, bool prune_only, const std::vecto
         for (int64_t i = 0; i < n; ++i) {
             if ((*keep)[i]) std::copy_n(&p.data[i * bytes], bytes, &q.data[row++ * bytes]);
         }
-        for (int64_t j = 0; j < m; ++j) std::copy_n(&p.data[parent[j] * bytes], bytes, &q.data[row++ * bytes]);
+        for (int64_t j = 0; j < m; ++j)
+            std::copy_n(&p.data[parent[j] * bytes], bytes, &q.data[row++ * bytes]);
         out.extras.AddRaw(std::move(q));
     }
     report.cloned = static_cast<int64_t>(clone_of.size());

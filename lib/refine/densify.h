@@ -1,5 +1,6 @@
 // Adaptive density control (3DGS; seed 001's schedule: densify at 300…2100 every 300, prune-only at
-// 2400…3300 every 300) that keeps every Gaussian bound to the body, so `animate` still works after refinement.
+// 2400…3300 every 300) that keeps every Gaussian bound to the body, so `animate` still works after
+// refinement.
 #pragma once
 
 #include <cstdint>
@@ -15,13 +16,13 @@ namespace gh::refine {
 struct DensifyOptions {
     int64_t densify_from = 300, densify_until = 2100, densify_every = 300;
     int64_t prune_from = 2400, prune_until = 3300, prune_every = 300;
-    double grad_threshold = 2e-4;    // mean view-space positional gradient (NDC units, as 3DGS) to densify
-    double percent_dense = 0.01;     // clone at most this × scene extent in scale, split above it
-    double min_opacity = 0.05;       // prune below (after sigmoid)
-    double prune_scale = 0.008;      // prune-only steps: remove a largest scale above this × extent …
-    double min_prune_scale = 0;      // … and above this (metres): the loop sets 4 × the starting median largest
-                                     // scale, since seed 001's 0.008 assumes 100K Gaussians (a 6,890-Gaussian body
-                                     // starts with scales above it)
+    double grad_threshold = 2e-4;  // mean view-space positional gradient (NDC units, as 3DGS) to densify
+    double percent_dense = 0.01;   // clone at most this × scene extent in scale, split above it
+    double min_opacity = 0.05;     // prune below (after sigmoid)
+    double prune_scale = 0.008;    // prune-only steps: remove a largest scale above this × extent …
+    double min_prune_scale = 0;  // … and above this (metres): the loop sets 4 × the starting median largest
+                                 // scale, since seed 001's 0.008 assumes 100K Gaussians (a 6,890-Gaussian
+                                 // body starts with scales above it)
     int64_t max_gaussians = 2'000'000;
     // At most this fraction of the Gaussians is cloned or split per step, the largest gradients first: the
     // 3DGS threshold is calibrated for its L1 image loss, while an SDS gradient's scale follows the guidance
@@ -68,8 +69,8 @@ DensifyReport Densify(const DensifyOptions& options, bool prune_only, const std:
                       double extent, const BodySurface* surface, uint64_t rng_seed, io::GaussianCloud* cloud,
                       std::vector<uint8_t>* keep, int64_t* appended);
 
-// Rebinds points to their closest point on the surface (face, barycentrics b0/b1, signed offset along the face
-// normal (b − a) × (c − a), normalised): the inverse of smpl2gs's placement.
+// Rebinds points to their closest point on the surface (face, barycentrics b0/b1, signed offset along the
+// face normal (b − a) × (c − a), normalised): the inverse of smpl2gs's placement.
 void BindToSurface(const BodySurface& surface, const std::vector<Eigen::Vector3d>& points,
                    std::vector<int32_t>* face, std::vector<float>* b0, std::vector<float>* b1,
                    std::vector<float>* offset);

@@ -37,9 +37,12 @@ const char* SdsModeName(SdsMode mode) { return mode == SdsMode::kSds ? "sds" : "
 
 const char* SdsWeightingName(SdsWeighting weighting) {
     switch (weighting) {
-        case SdsWeighting::kSds: return "sds";
-        case SdsWeighting::kUniform: return "uniform";
-        case SdsWeighting::kFantasia3d: return "fantasia3d";
+        case SdsWeighting::kSds:
+            return "sds";
+        case SdsWeighting::kUniform:
+            return "uniform";
+        case SdsWeighting::kFantasia3d:
+            return "fantasia3d";
     }
     return "?";
 }
@@ -58,9 +61,12 @@ NoiseSchedule::NoiseSchedule(int num_train_timesteps, double beta_start, double 
 
 double SdsWeight(SdsWeighting weighting, double alpha_bar) {
     switch (weighting) {
-        case SdsWeighting::kSds: return 1 - alpha_bar;
-        case SdsWeighting::kUniform: return 1;
-        case SdsWeighting::kFantasia3d: return std::sqrt(alpha_bar) * (1 - alpha_bar);
+        case SdsWeighting::kSds:
+            return 1 - alpha_bar;
+        case SdsWeighting::kUniform:
+            return 1;
+        case SdsWeighting::kFantasia3d:
+            return std::sqrt(alpha_bar) * (1 - alpha_bar);
     }
     return 1;
 }
@@ -77,7 +83,8 @@ void SeededNoise(uint64_t seed, int64_t count, std::vector<float>* out) {
 }
 
 double CombineSds(const SdsOptions& o, int t, double alpha_bar, int64_t count, const float* eps_cond,
-                  const float* eps_uncond, const float* eps_neg, const float* noise, double scale, float* grad) {
+                  const float* eps_uncond, const float* eps_neg, const float* noise, double scale,
+                  float* grad) {
     const double w = SdsWeight(o.weighting, alpha_bar) * scale;
     const double s = o.guidance_scale;
     const bool negative = o.mode == SdsMode::kNfsd && t >= o.nfsd_t_gate && eps_neg != nullptr;

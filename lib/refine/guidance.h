@@ -1,7 +1,7 @@
 // The guidance interface: what the refinement loop asks of a 2D prior (or of a photometric target) for one
 // batch of rendered views, and the score-distillation arithmetic shared by every score-based guidance
-// (DESIGN.md §4 "SDS"; seed 001's noise-free variant, NFSD). The loop owns cameras, prompts, timesteps and noise
-// seeds, so a guidance — and the model server behind `remote` — stays stateless.
+// (DESIGN.md §4 "SDS"; seed 001's noise-free variant, NFSD). The loop owns cameras, prompts, timesteps and
+// noise seeds, so a guidance — and the model server behind `remote` — stays stateless.
 #pragma once
 
 #include <cstdint>
@@ -22,9 +22,9 @@ struct GuidanceView {
     const float* rgb = nullptr;
     const float* alpha = nullptr;
     const float* depth = nullptr;
-    std::string prompt;   // final prompt: view suffix, focal prefix and ++ applied
-    int timestep = 0;     // in [0, num_train_timesteps)
-    uint64_t seed = 0;    // noise seed of this view
+    std::string prompt;  // final prompt: view suffix, focal prefix and ++ applied
+    int timestep = 0;    // in [0, num_train_timesteps)
+    uint64_t seed = 0;   // noise seed of this view
 };
 
 struct GuidanceRequest {
@@ -74,14 +74,15 @@ struct SdsOptions {
     double guidance_scale = 100;  // s (plain SDS with SD: 100; NFSD's τ: 7.5)
     SdsMode mode = SdsMode::kSds;
     SdsWeighting weighting = SdsWeighting::kSds;
-    int nfsd_t_gate = 200;        // NFSD: the negative-prompt term only for t ≥ gate
-    double grad_clip = 0;         // per-element clip of the returned gradient (0 = off)
+    int nfsd_t_gate = 200;  // NFSD: the negative-prompt term only for t ≥ gate
+    double grad_clip = 0;   // per-element clip of the returned gradient (0 = off)
 };
 
 // Stable Diffusion's noise schedule ("scaled linear" β from 0.00085 to 0.012 over 1000 steps): ᾱ_t.
 class NoiseSchedule {
   public:
-    explicit NoiseSchedule(int num_train_timesteps = 1000, double beta_start = 0.00085, double beta_end = 0.012);
+    explicit NoiseSchedule(int num_train_timesteps = 1000, double beta_start = 0.00085,
+                           double beta_end = 0.012);
     int size() const { return static_cast<int>(alphas_cumprod_.size()); }
     double AlphaBar(int t) const { return alphas_cumprod_.at(static_cast<size_t>(t)); }
 
@@ -101,6 +102,7 @@ void SeededNoise(uint64_t seed, int64_t count, std::vector<float>* out);
 // `eps_neg` may be null (sds never reads it). Writes g·scale into `grad`, NaN-cleaned and clipped by
 // options.grad_clip; returns the pseudo-loss ½‖g·scale‖².
 double CombineSds(const SdsOptions& options, int t, double alpha_bar, int64_t count, const float* eps_cond,
-                  const float* eps_uncond, const float* eps_neg, const float* noise, double scale, float* grad);
+                  const float* eps_uncond, const float* eps_neg, const float* noise, double scale,
+                  float* grad);
 
 }  // namespace gh::refine

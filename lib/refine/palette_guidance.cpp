@@ -1,11 +1,10 @@
 #include "refine/palette_guidance.h"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "body/body_model.h"
 #include "io/data_path.h"
@@ -59,14 +58,17 @@ Palette PaletteFromText(const std::string& text, const std::string& table_path) 
     std::vector<std::pair<std::string, std::vector<int>>> garments;
     try {
         for (const auto& [name, rgb] : table.at("colors").items()) {
-            if (!rgb.is_array() || rgb.size() != 3) throw InputError(path, "colors." + name, "must be [r, g, b]");
+            if (!rgb.is_array() || rgb.size() != 3)
+                throw InputError(path, "colors." + name, "must be [r, g, b]");
             Eigen::Vector3f c(rgb[0].get<float>(), rgb[1].get<float>(), rgb[2].get<float>());
-            if (!(c.minCoeff() >= 0 && c.maxCoeff() <= 1)) throw InputError(path, "colors." + name, "must lie in [0, 1]");
+            if (!(c.minCoeff() >= 0 && c.maxCoeff() <= 1))
+                throw InputError(path, "colors." + name, "must lie in [0, 1]");
             colors[name] = c;
         }
         for (const auto& [name, parts] : table.at("garments").items()) {
             std::vector<int> ids;
-            for (const auto& p : parts) ids.push_back(PartIndex(p.get<std::string>(), path, "garments." + name));
+            for (const auto& p : parts)
+                ids.push_back(PartIndex(p.get<std::string>(), path, "garments." + name));
             garments.emplace_back(name, ids);
         }
     } catch (const json::exception& e) {
@@ -87,23 +89,27 @@ Palette PaletteFromText(const std::string& text, const std::string& table_path) 
         for (const auto& [role, parts] : table.at("roles").items()) {
             if (FindWord(t, role).empty()) continue;
             for (const auto& [part, name] : parts.items()) {
-                out.part_colors[PartIndex(part, path, "roles." + role)] = color(name.get<std::string>(), "roles." + role);
+                out.part_colors[PartIndex(part, path, "roles." + role)] =
+                    color(name.get<std::string>(), "roles." + role);
             }
             out.matched.push_back(role);
         }
         // Longest colour names first, so "dark blue" wins over "blue".
         std::vector<std::string> names;
         for (const auto& [name, c] : colors) names.push_back(name);
-        std::stable_sort(names.begin(), names.end(), [](const auto& a, const auto& b) { return a.size() > b.size(); });
+        std::stable_sort(names.begin(), names.end(),
+                         [](const auto& a, const auto& b) { return a.size() > b.size(); });
         std::vector<int> outfit;
-        for (const auto& p : table.at("outfit_parts")) outfit.push_back(PartIndex(p.get<std::string>(), path, "outfit_parts"));
+        for (const auto& p : table.at("outfit_parts"))
+            outfit.push_back(PartIndex(p.get<std::string>(), path, "outfit_parts"));
         for (const auto& name : names) {
             for (const std::string lead : {"in ", "dressed in ", "wearing "}) {
                 for (size_t at : FindWord(t, lead + name)) {
                     // "in red" but not "in red jeans" (that is a garment, below).
                     const size_t after = at + lead.size() + name.size() + 2;
                     bool garment_follows = false;
-                    for (const auto& [g, ids] : garments) garment_follows |= t.compare(after, g.size() + 1, g + " ") == 0;
+                    for (const auto& [g, ids] : garments)
+                        garment_follows |= t.compare(after, g.size() + 1, g + " ") == 0;
                     if (garment_follows) continue;
                     for (int p : outfit) out.part_colors[p] = colors[name];
                     out.matched.push_back("in " + name);
@@ -130,7 +136,8 @@ Palette PaletteFromText(const std::string& text, const std::string& table_path) 
 PaletteGuidance::PaletteGuidance(Palette palette, std::vector<uint8_t> part_labels)
     : palette_(std::move(palette)), part_labels_(std::move(part_labels)) {
     for (uint8_t p : part_labels_) {
-        if (p >= body::kNumParts) throw Error("palette guidance: part label " + std::to_string(p) + " out of range");
+        if (p >= body::kNumParts)
+            throw Error("palette guidance: part label " + std::to_string(p) + " out of range");
     }
 }
 
@@ -144,7 +151,8 @@ void PaletteGuidance::RenderTarget(const splat::GaussianView& g, const splat::Ca
     target_sh_.assign(static_cast<size_t>(g.count * K * 3), 0.0f);
     for (int64_t i = 0; i < g.count; ++i) {
         const Eigen::Vector3f& c = palette_.part_colors[part_labels_[i]];
-        for (int ch = 0; ch < 3; ++ch) target_sh_[(i * K) * 3 + ch] = static_cast<float>((c[ch] - 0.5) / io::kShC0);
+        for (int ch = 0; ch < 3; ++ch)
+            target_sh_[(i * K) * 3 + ch] = static_cast<float>((c[ch] - 0.5) / io::kShC0);
     }
     splat::GaussianView t = g;
     t.sh = target_sh_.data();
@@ -152,7 +160,8 @@ void PaletteGuidance::RenderTarget(const splat::GaussianView& g, const splat::Ca
 }
 
 void PaletteGuidance::Evaluate(const GuidanceRequest& request, GuidanceResult* result) {
-    if (!request.gaussians || !request.render_options) throw Error("palette guidance: the request lacks the Gaussians");
+    if (!request.gaussians || !request.render_options)
+        throw Error("palette guidance: the request lacks the Gaussians");
     const int B = static_cast<int>(request.views.size());
     result->grad_rgb.resize(B);
     result->grad_depth.clear();

@@ -1,11 +1,11 @@
-// `--guide palette`: no model. Colour words in the appearance text ("a red shirt, blue jeans", "Spiderman", "a
-// woman in green") become target colours per body part, from a small curated table (data/refine/palette.json),
-// and the loop fits the Gaussians' colours to their own geometry rendered in those part colours. It is the
-// embedded default that works without a model server — a deterministic colouring, not a diffusion prior.
+// `--guide palette`: no model. Colour words in the appearance text ("a red shirt, blue jeans", "Spiderman",
+// "a woman in green") become target colours per body part, from a small curated table
+// (data/refine/palette.json), and the loop fits the Gaussians' colours to their own geometry rendered in
+// those part colours. It is the embedded default that works without a model server — a deterministic
+// colouring, not a diffusion prior.
 #pragma once
 
 #include <Eigen/Core>
-
 #include <array>
 #include <string>
 #include <vector>
@@ -15,8 +15,9 @@
 namespace gh::refine {
 
 struct Palette {
-    std::array<Eigen::Vector3f, 6> part_colors;  // P order (head, left_arm, right_arm, torso, left_leg, right_leg)
-    std::vector<std::string> matched;            // the phrases that set colours, for the log ("red shirt")
+    std::array<Eigen::Vector3f, 6>
+        part_colors;                   // P order (head, left_arm, right_arm, torso, left_leg, right_leg)
+    std::vector<std::string> matched;  // the phrases that set colours, for the log ("red shirt")
 };
 
 // Reads the table (explicit path, else $GH_PALETTE, else data/refine/palette.json) and applies, in order: the

@@ -24,9 +24,10 @@ PhotometricTargets ReadPhotometricTargets(const std::string& dir) {
         if (!fs::exists(path, ec)) path = (fs::path(dir) / (stems[i] + ".png")).string();
         io::RgbImage img = io::ReadRgbImage(path);
         if (img.width != cameras[i].width || img.height != cameras[i].height) {
-            throw InputError(path, "", "is " + std::to_string(img.width) + "×" + std::to_string(img.height) +
-                                           " but cameras.json says " + std::to_string(cameras[i].width) + "×" +
-                                           std::to_string(cameras[i].height));
+            throw InputError(path, "",
+                             "is " + std::to_string(img.width) + "×" + std::to_string(img.height) +
+                                 " but cameras.json says " + std::to_string(cameras[i].width) + "×" +
+                                 std::to_string(cameras[i].height));
         }
         for (float v : img.rgb) {
             if (!std::isfinite(v)) throw InputError(path, "", "has non-finite pixel values");
@@ -62,7 +63,8 @@ std::vector<View> PhotometricGuidance::SampleViews(int64_t /*iteration*/, int co
 const std::vector<float>& PhotometricGuidance::TargetFor(const View* view) const {
     for (size_t i = 0; i < targets_.views.size(); ++i) {
         if (targets_.views[i].camera.world_to_camera == view->camera.world_to_camera &&
-            targets_.views[i].camera.fx == view->camera.fx && targets_.views[i].camera.width == view->camera.width) {
+            targets_.views[i].camera.fx == view->camera.fx &&
+            targets_.views[i].camera.width == view->camera.width) {
             return targets_.images[i];
         }
     }
@@ -83,14 +85,17 @@ void PhotometricGuidance::Evaluate(const GuidanceRequest& request, GuidanceResul
         std::vector<float>& grad = result->grad_rgb[b];
         grad.resize(n);
         ssim_grad_.resize(n);
-        const double ssim = ssim_weight_ > 0 ? ssim_.Evaluate(gv.rgb, target.data(), w, h, 3, ssim_grad_.data()) : 1;
+        const double ssim =
+            ssim_weight_ > 0 ? ssim_.Evaluate(gv.rgb, target.data(), w, h, 3, ssim_grad_.data()) : 1;
         double l1 = 0;
         const double l1_scale = (1 - ssim_weight_) / double(n) / B, ssim_scale = ssim_weight_ / B;
         for (int64_t i = 0; i < n; ++i) {
             const double d = gv.rgb[i] - target[i];
             l1 += std::abs(d);
             // L = (1 − λ) mean|x − y| + λ (1 − SSIM), per view, averaged over the batch.
-            grad[i] = static_cast<float>(l1_scale * (d > 0 ? 1 : d < 0 ? -1 : 0) -
+            grad[i] = static_cast<float>(l1_scale * (d > 0   ? 1
+                                                     : d < 0 ? -1
+                                                             : 0) -
                                          (ssim_weight_ > 0 ? ssim_scale * ssim_grad_[i] : 0.0));
         }
         l1 /= double(n);

@@ -12,8 +12,8 @@
 namespace gh::refine {
 
 struct PhotometricTargets {
-    std::vector<View> views;                // cameras from cameras.json (focus body)
-    std::vector<std::vector<float>> images; // H×W×3 per camera
+    std::vector<View> views;                 // cameras from cameras.json (focus body)
+    std::vector<std::vector<float>> images;  // H×W×3 per camera
 };
 
 // Reads DIR/cameras.json and, per camera, the image gsrender would have written for it (splat::ViewStems):

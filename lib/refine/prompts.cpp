@@ -6,10 +6,14 @@ namespace gh::refine {
 
 const char* ViewDirectionName(ViewDirection direction) {
     switch (direction) {
-        case ViewDirection::kFront: return "front";
-        case ViewDirection::kSide: return "side";
-        case ViewDirection::kBack: return "back";
-        case ViewDirection::kOverhead: return "overhead";
+        case ViewDirection::kFront:
+            return "front";
+        case ViewDirection::kSide:
+            return "side";
+        case ViewDirection::kBack:
+            return "back";
+        case ViewDirection::kOverhead:
+            return "overhead";
     }
     return "?";
 }
@@ -30,10 +34,17 @@ std::string ViewPrompt(const PromptOptions& options, const View& view) {
     std::string text = options.subject;
     if (options.focal_prefix) {
         switch (view.focus) {
-            case Focus::kHead: text = "Face ++ of " + text; break;
-            case Focus::kArms: text = "Arm ++ of " + text; break;
-            case Focus::kLegs: text = "Two legs ++ of " + text; break;
-            case Focus::kBody: break;
+            case Focus::kHead:
+                text = "Face ++ of " + text;
+                break;
+            case Focus::kArms:
+                text = "Arm ++ of " + text;
+                break;
+            case Focus::kLegs:
+                text = "Two legs ++ of " + text;
+                break;
+            case Focus::kBody:
+                break;
         }
     }
     if (options.view_suffix) text += ", " + direction + " view";

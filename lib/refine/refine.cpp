@@ -58,7 +58,8 @@ int64_t CheckpointIteration(const io::GaussianCloud& cloud, const std::string& p
             }
         }
     }
-    throw InputError(path, "comment 'sdsrefine iteration'", "is missing: not a checkpoint written by sdsrefine");
+    throw InputError(path, "comment 'sdsrefine iteration'",
+                     "is missing: not a checkpoint written by sdsrefine");
 }
 
 std::string Subject(const SdsrefineOptions& o) {
@@ -90,14 +91,16 @@ void AddAdamGroups(optim::Adam& adam, const SdsrefineOptions& o, const io::Gauss
 }
 
 void CheckFinite(const splat::GaussianGradients& g, int64_t iteration) {
-    const std::pair<const char*, const std::vector<float>*> arrays[] = {
-        {"means", &g.means}, {"scales", &g.log_scales}, {"rotations", &g.quats},
-        {"opacities", &g.opacities}, {"colours", &g.sh}};
+    const std::pair<const char*, const std::vector<float>*> arrays[] = {{"means", &g.means},
+                                                                        {"scales", &g.log_scales},
+                                                                        {"rotations", &g.quats},
+                                                                        {"opacities", &g.opacities},
+                                                                        {"colours", &g.sh}};
     for (const auto& [name, a] : arrays) {
         for (float v : *a) {
             if (!std::isfinite(v)) {
-                throw Error("iteration " + std::to_string(iteration) + ": non-finite gradient of the " + name +
-                            " (a guidance returned NaN/Inf or a parameter diverged)");
+                throw Error("iteration " + std::to_string(iteration) + ": non-finite gradient of the " +
+                            name + " (a guidance returned NaN/Inf or a parameter diverged)");
             }
         }
     }
@@ -133,7 +136,8 @@ GuideKind ParseGuideKind(const std::string& name) {
 void SdsrefineOptions::Check() const {
     if (input.empty()) throw UsageError("an input PLY is required");
     if (output.empty()) throw UsageError("-o OUT.ply is required");
-    if (input == "-" && !resume.empty()) throw UsageError("--resume reads its Gaussians from the checkpoint, not stdin");
+    if (input == "-" && !resume.empty())
+        throw UsageError("--resume reads its Gaussians from the checkpoint, not stdin");
     if (!prompt.empty() && !parts_path.empty()) throw UsageError("give --prompt or --parts, not both");
     if (guide != GuideKind::kPhotometric && prompt.empty() && parts_path.empty()) {
         throw UsageError("a prompt is required: --prompt TEXT or --parts parts.npz");
@@ -141,25 +145,30 @@ void SdsrefineOptions::Check() const {
     if (guide == GuideKind::kAnalytic && references.empty()) {
         throw UsageError("--guide analytic needs --reference REF.ply (the mode to converge to)");
     }
-    if (guide != GuideKind::kAnalytic && !references.empty()) throw UsageError("--reference is for --guide analytic");
+    if (guide != GuideKind::kAnalytic && !references.empty())
+        throw UsageError("--reference is for --guide analytic");
     if (guide == GuideKind::kPhotometric && targets_dir.empty()) {
         throw UsageError("--guide photometric needs --targets DIR (a cameras.json and its images)");
     }
-    if (guide != GuideKind::kPhotometric && !targets_dir.empty()) throw UsageError("--targets is for --guide photometric");
+    if (guide != GuideKind::kPhotometric && !targets_dir.empty())
+        throw UsageError("--targets is for --guide photometric");
     if (guide == GuideKind::kRemote && server.empty()) throw UsageError("--guide remote needs --server URL");
     if (iterations < 1 || iterations > 10'000'000) throw UsageError("--iters must lie in [1, 10000000]");
     if (views < 1 || views > 64) throw UsageError("--views must lie in [1, 64]");
     CameraOptions c = cameras;
     c.size = size;
     c.Check();
-    if (!(sds.guidance_scale > 0) || !std::isfinite(sds.guidance_scale)) throw UsageError("--guidance-scale must be positive");
+    if (!(sds.guidance_scale > 0) || !std::isfinite(sds.guidance_scale))
+        throw UsageError("--guidance-scale must be positive");
     if (!(sds.grad_clip >= 0)) throw UsageError("--grad-clip must be >= 0");
     for (const optim::Schedule* s : {&t_min, &t_max}) {
         for (double v : {s->start, s->end}) {
-            if (!(v >= 0 && v <= 1)) throw UsageError("--t-min/--t-max must lie in [0, 1] (fractions of the timesteps)");
+            if (!(v >= 0 && v <= 1))
+                throw UsageError("--t-min/--t-max must lie in [0, 1] (fractions of the timesteps)");
         }
     }
-    if (t_min.start > t_max.start || t_min.end > t_max.end) throw UsageError("--t-min must not exceed --t-max");
+    if (t_min.start > t_max.start || t_min.end > t_max.end)
+        throw UsageError("--t-min must not exceed --t-max");
     for (double lr : {lr_color, lr_opacity, lr_mean, lr_scale, lr_rotation, sh_rest_factor}) {
         if (!(lr >= 0) || !std::isfinite(lr)) throw UsageError("learning rates must be finite and >= 0");
     }
@@ -179,18 +188,21 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     o.Check();
     const auto t_start = Clock::now();
     if (o.guide == GuideKind::kRemote) {
-        throw Error("--guide remote: the model-server client (Open Inference Protocol) is not part of this build "
-                    "yet; use --guide analytic, photometric or palette");
+        throw Error(
+            "--guide remote: the model-server client (Open Inference Protocol) is not part of this build "
+            "yet; use --guide analytic, photometric or palette");
     }
     if (!io::IsStdStream(o.output)) io::AtomicFile(o.output).CheckWritable();
 
     io::GaussianCloud cloud = io::ReadGaussianPly(o.resume.empty() ? o.input : o.resume);
-    if (cloud.size() == 0) throw InputError(o.resume.empty() ? o.input : o.resume, "element 'vertex'", "holds no Gaussians");
+    if (cloud.size() == 0)
+        throw InputError(o.resume.empty() ? o.input : o.resume, "element 'vertex'", "holds no Gaussians");
     SdsrefineResult result;
     if (!o.resume.empty()) result.start_iteration = CheckpointIteration(cloud, o.resume);
     if (result.start_iteration >= o.iterations) {
-        throw UsageError("--resume: the checkpoint is at iteration " + std::to_string(result.start_iteration) +
-                         ", not below --iters " + std::to_string(o.iterations));
+        throw UsageError("--resume: the checkpoint is at iteration " +
+                         std::to_string(result.start_iteration) + ", not below --iters " +
+                         std::to_string(o.iterations));
     }
     const std::string subject = Subject(o);
 
@@ -216,23 +228,27 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
             break;
         }
         case GuideKind::kPhotometric: {
-            auto g = std::make_unique<PhotometricGuidance>(ReadPhotometricTargets(o.targets_dir), o.ssim_weight);
+            auto g =
+                std::make_unique<PhotometricGuidance>(ReadPhotometricTargets(o.targets_dir), o.ssim_weight);
             photometric = g.get();
             guidance = std::move(g);
             break;
         }
         case GuideKind::kPalette: {
             if (cloud.binding.part.empty()) {
-                throw InputError(o.input, "property 'part'", "is missing: --guide palette colours by body part");
+                throw InputError(o.input, "property 'part'",
+                                 "is missing: --guide palette colours by body part");
             }
             Palette palette = PaletteFromText(subject, o.palette_path);
             std::string words;
             for (const auto& m : palette.matched) words += (words.empty() ? "" : ", ") + m;
-            cli::Info("palette: " + (words.empty() ? std::string("no colour words; the default colours") : words));
+            cli::Info("palette: " +
+                      (words.empty() ? std::string("no colour words; the default colours") : words));
             guidance = std::make_unique<PaletteGuidance>(std::move(palette), cloud.binding.part);
             break;
         }
-        case GuideKind::kRemote: break;
+        case GuideKind::kRemote:
+            break;
     }
 
     CameraOptions copt = o.cameras;
@@ -259,9 +275,10 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     if (depth_on || densify) {
         if (cloud.binding.empty()) {
             if (depth_on) {
-                throw InputError(ply_path, "property 'bind_face'",
-                                 "is missing: the focal depth loss needs Gaussians bound to the body (smpl2gs "
-                                 "output), or pass --no-focal-depth");
+                throw InputError(
+                    ply_path, "property 'bind_face'",
+                    "is missing: the focal depth loss needs Gaussians bound to the body (smpl2gs "
+                    "output), or pass --no-focal-depth");
             }
         } else {
             try {
@@ -287,7 +304,8 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     if (densify) {
         std::vector<float> largest(static_cast<size_t>(cloud.size()));
         for (int64_t i = 0; i < cloud.size(); ++i) {
-            largest[i] = std::exp(std::max({cloud.log_scales[3 * i], cloud.log_scales[3 * i + 1], cloud.log_scales[3 * i + 2]}));
+            largest[i] = std::exp(std::max(
+                {cloud.log_scales[3 * i], cloud.log_scales[3 * i + 1], cloud.log_scales[3 * i + 2]}));
         }
         std::nth_element(largest.begin(), largest.begin() + largest.size() / 2, largest.end());
         dopt.min_prune_scale = std::max(dopt.min_prune_scale, 4.0 * largest[largest.size() / 2]);
@@ -307,14 +325,16 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     const int T = guidance->NumTrainTimesteps();
 
     cli::Info("refining " + std::to_string(cloud.size()) + " Gaussians with " + guidance->Name() + ", " +
-              std::to_string(o.iterations - result.start_iteration) + " iterations of " + std::to_string(o.views) +
-              " views at " + std::to_string(o.size) + "²" + (o.free_positions ? ", positions free" : ""));
+              std::to_string(o.iterations - result.start_iteration) + " iterations of " +
+              std::to_string(o.views) + " views at " + std::to_string(o.size) + "²" +
+              (o.free_positions ? ", positions free" : ""));
     auto write_state = [&](const std::string& path, int64_t iteration) {
         io::GaussianCloud out = cloud;
         out.comments.erase(std::remove_if(out.comments.begin(), out.comments.end(),
                                           [](const std::string& c) { return c.rfind("sdsrefine ", 0) == 0; }),
                            out.comments.end());
-        out.comments.push_back("sdsrefine iteration " + std::to_string(iteration) + " guide " + guidance->Name());
+        out.comments.push_back("sdsrefine iteration " + std::to_string(iteration) + " guide " +
+                               guidance->Name());
         if (!subject.empty()) {
             std::string line = subject;
             std::replace(line.begin(), line.end(), '\n', ' ');
@@ -334,7 +354,8 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
         for (int k = 0; k < count; ++k) {
             const splat::RenderOutput r = splat::Render(splat::ViewOf(cloud), tv[k].camera, ropt);
             for (int y = 0; y < s; ++y) {
-                std::copy_n(&r.rgb[size_t(y) * s * 3], s * 3, &strip[(size_t(y) * count * s + size_t(k) * s) * 3]);
+                std::copy_n(&r.rgb[size_t(y) * s * 3], s * 3,
+                            &strip[(size_t(y) * count * s + size_t(k) * s) * 3]);
             }
         }
         char name[64];
@@ -348,7 +369,8 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     double last_loss = 0;
     for (int64_t it = result.start_iteration + 1; it <= o.iterations; ++it) {
         const splat::GaussianView gv = splat::ViewOf(cloud);
-        views = guidance->ProvidesViews() ? guidance->SampleViews(it, o.views, rng) : sampler.Sample(it, o.views, rng);
+        views = guidance->ProvidesViews() ? guidance->SampleViews(it, o.views, rng)
+                                          : sampler.Sample(it, o.views, rng);
         const int B = static_cast<int>(views.size());
         cams.resize(B);
         for (int v = 0; v < B; ++v) cams[v] = views[v].camera;
@@ -382,7 +404,8 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
         t0 = Clock::now();
         guidance->Evaluate(req, &gres);
         result.guidance_seconds += Since(t0);
-        if (static_cast<int>(gres.grad_rgb.size()) != B) throw Error(guidance->Name() + ": wrong number of gradients");
+        if (static_cast<int>(gres.grad_rgb.size()) != B)
+            throw Error(guidance->Name() + ": wrong number of gradients");
 
         t0 = Clock::now();
         grad_outputs.resize(B);
@@ -399,8 +422,9 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
                 std::vector<float>& g = grad_outputs[v].depth_expected;
                 std::fill(g.begin(), g.end(), 0.0f);
                 if (!g.empty() && g.size() != batch.outputs[v].depth_expected.size()) g.clear();
-                const FocalDepthTerms terms = FocalDepth(*depth_renderer, cams[v], batch.outputs[v].depth_expected,
-                                                         fdo, o.depth_weight / B, &g, &fdw, ropt.near_plane);
+                const FocalDepthTerms terms =
+                    FocalDepth(*depth_renderer, cams[v], batch.outputs[v].depth_expected, fdo,
+                               o.depth_weight / B, &g, &fdw, ropt.near_plane);
                 depth_loss += terms.total / B;
             }
             result.depth_seconds += Since(td);
@@ -429,14 +453,14 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
         if (densify_now || prune_now) {
             std::vector<uint8_t> keep;
             int64_t appended = 0;
-            const DensifyReport rep =
-                Densify(dopt, prune_now && !densify_now, stats.MeanGradient(), extent,
-                        mesh ? &surface : nullptr, Mix(o.seed ^ static_cast<uint64_t>(it)), &cloud, &keep, &appended);
+            const DensifyReport rep = Densify(
+                dopt, prune_now && !densify_now, stats.MeanGradient(), extent, mesh ? &surface : nullptr,
+                Mix(o.seed ^ static_cast<uint64_t>(it)), &cloud, &keep, &appended);
             adam.Reindex(keep, appended);
             stats.Reset(cloud.size());
-            cli::Verbose("iteration " + std::to_string(it) + ": cloned " + std::to_string(rep.cloned) + ", split " +
-                         std::to_string(rep.split) + ", pruned " + std::to_string(rep.pruned) + " → " +
-                         std::to_string(rep.after) + " Gaussians");
+            cli::Verbose("iteration " + std::to_string(it) + ": cloned " + std::to_string(rep.cloned) +
+                         ", split " + std::to_string(rep.split) + ", pruned " + std::to_string(rep.pruned) +
+                         " → " + std::to_string(rep.after) + " Gaussians");
         }
         if (o.log_every > 0 && (it % o.log_every == 0 || it == o.iterations)) {
             std::string line = "iteration " + std::to_string(it) + ": loss " + Format("%.4g", last_loss);
@@ -482,8 +506,9 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
     result.seconds = Since(t_start);
     cli::Info("wrote " + std::to_string(cloud.size()) + " Gaussians to " + o.output +
               (result.final_psnr > 0 ? " (PSNR " + Format("%.2f", result.final_psnr) + " dB)" : "") + "; " +
-              Format("%.1f", result.seconds) + " s (render+backward+Adam " + Format("%.1f", result.render_seconds) +
-              " s, guidance " + Format("%.1f", result.guidance_seconds) + " s)");
+              Format("%.1f", result.seconds) + " s (render+backward+Adam " +
+              Format("%.1f", result.render_seconds) + " s, guidance " +
+              Format("%.1f", result.guidance_seconds) + " s)");
     return result;
 }
 

@@ -1,11 +1,10 @@
-// sdsrefine: optimise a Gaussian PLY's appearance (and, with free positions, its geometry) from rendered views
-// under a guidance — score distillation from a prior (seed 000, seed 001), photometric targets or a palette —
-// plus FocalGaussian's focal depth loss, with densify/prune that keeps the body binding. The tool's testable
-// entry point; tools/sdsrefine is its CLI (docs/tools/sdsrefine.md, docs/sdsrefine.md).
+// sdsrefine: optimise a Gaussian PLY's appearance (and, with free positions, its geometry) from rendered
+// views under a guidance — score distillation from a prior (seed 000, seed 001), photometric targets or a
+// palette — plus FocalGaussian's focal depth loss, with densify/prune that keeps the body binding. The tool's
+// testable entry point; tools/sdsrefine is its CLI (docs/tools/sdsrefine.md, docs/sdsrefine.md).
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -21,8 +20,8 @@ enum class GuideKind { kAnalytic, kPhotometric, kPalette, kRemote };
 GuideKind ParseGuideKind(const std::string& name);  // UsageError for anything else
 
 struct SdsrefineOptions {
-    std::string input;   // Gaussian PLY ("-" = stdin)
-    std::string output;  // refined PLY ("-" = stdout)
+    std::string input;       // Gaussian PLY ("-" = stdin)
+    std::string output;      // refined PLY ("-" = stdout)
     std::string prompt;      // the subject <T>; or from --parts
     std::string parts_path;  // parts.npz: `appearance` and `text` make the subject
     GuideKind guide = GuideKind::kPalette;
@@ -35,11 +34,11 @@ struct SdsrefineOptions {
     std::string server, model = "sds";    // remote (the model-server issue)
 
     int64_t iterations = 4000;
-    int views = 4;           // per iteration
-    int size = 512;          // render size (square)
+    int views = 4;   // per iteration
+    int size = 512;  // render size (square)
     uint64_t seed = 0;
     bool free_positions = false;
-    CameraOptions cameras;   // mode, ranges, focal split
+    CameraOptions cameras;  // mode, ranges, focal split
     Eigen::Vector3f background = Eigen::Vector3f::Ones();
     bool background_set = false;  // photometric defaults to black (gsrender's default) unless set
 
@@ -55,11 +54,11 @@ struct SdsrefineOptions {
     double sh_rest_factor = 1.0 / 20;  // higher SH coefficients step at this fraction of lr_color (3DGS)
 
     // Focal depth loss (seed 001 Eq. 4–8); default on with free positions.
-    int focal_depth = -1;      // −1 auto (= free_positions), 0 off, 1 on
-    double depth_weight = 5000;  // λ1
+    int focal_depth = -1;          // −1 auto (= free_positions), 0 off, 1 on
+    double depth_weight = 5000;    // λ1
     double depth_main_weight = 1;  // λ0
-    std::string mesh_path;     // the posed mesh (smpl2gs --mesh-out); default: rebuilt from the PLY header
-    std::string body_path;     // body model for the rebuild
+    std::string mesh_path;  // the posed mesh (smpl2gs --mesh-out); default: rebuilt from the PLY header
+    std::string body_path;  // body model for the rebuild
 
     // Densify and prune; default on with free positions.
     int densify = -1;  // −1 auto, 0 off, 1 on

@@ -86,8 +86,8 @@ double Ssim::Evaluate(const float* x, const float* y, int width, int height, int
             if (grad_x) {
                 // S as a function of the filtered μx, E[x²], E[xy] (σx² = E[x²] − μx², σxy = E[xy] − μx μy).
                 a_[i] = (2 * my * A2 - 2 * my * A1) / (B1 * B2) - s * (2 * mx / B1 - 2 * mx / B2);  // ∂S/∂μx
-                b_[i] = -s / B2;                                                                // ∂S/∂E[x²]
-                c_[i] = 2 * A1 / (B1 * B2);                                                     // ∂S/∂E[xy]
+                b_[i] = -s / B2;             // ∂S/∂E[x²]
+                c_[i] = 2 * A1 / (B1 * B2);  // ∂S/∂E[xy]
             }
         }
         if (grad_x) {

@@ -1,5 +1,6 @@
 // SSIM (Wang et al. 2004) as 3DGS trains with it: an 11×11 Gaussian window (σ = 1.5), zero padding so the map
-// has the image's size, C1 = 0.01², C2 = 0.03², the mean over every pixel and channel; and its exact gradient.
+// has the image's size, C1 = 0.01², C2 = 0.03², the mean over every pixel and channel; and its exact
+// gradient.
 #pragma once
 
 #include <vector>
@@ -15,7 +16,8 @@ class Ssim {
   private:
     void Filter(const std::vector<double>& in, std::vector<double>& out);
     int w_ = 0, h_ = 0;
-    std::vector<double> mx_, my_, exx_, eyy_, exy_, tmp_, a_, b_, c_, fa_, fb_, fc_, plane_x_, plane_y_, work_;
+    std::vector<double> mx_, my_, exx_, eyy_, exy_, tmp_, a_, b_, c_, fa_, fb_, fc_, plane_x_, plane_y_,
+        work_;
 };
 
 }  // namespace gh::refine

@@ -48,7 +48,9 @@ void RadixSort(uint32_t min_key, uint32_t max_key, std::vector<uint32_t>* keys, 
         const int32_t* v_in = values->data();
         uint32_t* k_out = keys_tmp->data();
         int32_t* v_out = values_tmp->data();
-        auto digit = [k_in, min_key, shift, mask](int64_t i) { return ((k_in[i] - min_key) >> shift) & mask; };
+        auto digit = [k_in, min_key, shift, mask](int64_t i) {
+            return ((k_in[i] - min_key) >> shift) & mask;
+        };
         tbb::parallel_for(0, kSortChunks, [&](int chunk) {
             int64_t* c = count.data() + static_cast<size_t>(chunk) * buckets;
             std::fill(c, c + buckets, 0);
@@ -139,12 +141,12 @@ void BinTiles(StateT<S>* st) {
     const int64_t m = static_cast<int64_t>(st->order.size());
     const int tiles_x = st->tiles_x, num_tiles = st->tiles_x * st->tiles_y;
     st->pair_offsets.resize(static_cast<size_t>(m) + 1);
-    st->rank.resize(static_cast<size_t>(n));        // read only where status == kVisible: not filled
+    st->rank.resize(static_cast<size_t>(n));            // read only where status == kVisible: not filled
     st->tile_rects.resize(static_cast<size_t>(n) * 4);  // likewise
     st->pair_offsets[0] = 0;
-    // Tile rectangles in index order (sequential reads of the records), then per depth rank the tile count and
-    // the rank itself (reads 16-byte rectangles rather than 64-byte records; the tile loops read the records
-    // by Gaussian index, so they are never copied into depth order).
+    // Tile rectangles in index order (sequential reads of the records), then per depth rank the tile count
+    // and the rank itself (reads 16-byte rectangles rather than 64-byte records; the tile loops read the
+    // records by Gaussian index, so they are never copied into depth order).
     {
         int32_t* const rects = st->tile_rects.data();
         tbb::parallel_for(0, kChunks, [&](int chunk) {
@@ -160,15 +162,17 @@ void BinTiles(StateT<S>* st) {
         int64_t* const offsets = st->pair_offsets.data();
         st->ranked_rects.resize(static_cast<size_t>(m) * 4);
         int32_t* const ranked = st->ranked_rects.data();
-        tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096), [&](const tbb::blocked_range<int64_t>& range) {
-            for (int64_t r = range.begin(); r < range.end(); ++r) {
-                const int32_t i = order[r];
-                rank[i] = static_cast<int32_t>(r);
-                const int32_t* rect = rects + int64_t(i) * 4;
-                for (int k = 0; k < 4; ++k) ranked[r * 4 + k] = rect[k];  // for the two passes below
-                offsets[r + 1] = int64_t(rect[2] - rect[0] + 1) * (rect[3] - rect[1] + 1);
-            }
-        });
+        tbb::parallel_for(tbb::blocked_range<int64_t>(0, m, 4096),
+                          [&](const tbb::blocked_range<int64_t>& range) {
+                              for (int64_t r = range.begin(); r < range.end(); ++r) {
+                                  const int32_t i = order[r];
+                                  rank[i] = static_cast<int32_t>(r);
+                                  const int32_t* rect = rects + int64_t(i) * 4;
+                                  for (int k = 0; k < 4; ++k)
+                                      ranked[r * 4 + k] = rect[k];  // for the two passes below
+                                  offsets[r + 1] = int64_t(rect[2] - rect[0] + 1) * (rect[3] - rect[1] + 1);
+                              }
+                          });
     }
     for (int64_t r = 0; r < m; ++r) st->pair_offsets[r + 1] += st->pair_offsets[r];
     const int64_t num_pairs = st->pair_offsets[m];

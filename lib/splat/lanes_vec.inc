@@ -45,10 +45,22 @@ struct F {
     F(double x) : v(lanes::VF{} + static_cast<float>(x)) {}  // NOLINT: broadcast, as a scalar literal reads
     explicit F(lanes::VF x) : v(x) {}
     float operator[](int l) const { return v[l]; }
-    F& operator+=(F o) { v += o.v; return *this; }
-    F& operator-=(F o) { v -= o.v; return *this; }
-    F& operator*=(F o) { v *= o.v; return *this; }
-    F& operator/=(F o) { v /= o.v; return *this; }
+    F& operator+=(F o) {
+        v += o.v;
+        return *this;
+    }
+    F& operator-=(F o) {
+        v -= o.v;
+        return *this;
+    }
+    F& operator*=(F o) {
+        v *= o.v;
+        return *this;
+    }
+    F& operator/=(F o) {
+        v /= o.v;
+        return *this;
+    }
 };
 struct D {
     lanes::VD v;
@@ -185,7 +197,8 @@ inline D HighD(F x) {
     return D(__builtin_convertvector(h, lanes::VD));
 }
 inline F JoinF(D lo, D hi) {
-    const lanes::VFH l = __builtin_convertvector(lo.v, lanes::VFH), h = __builtin_convertvector(hi.v, lanes::VFH);
+    const lanes::VFH l = __builtin_convertvector(lo.v, lanes::VFH),
+                     h = __builtin_convertvector(hi.v, lanes::VFH);
     F r;
     std::memcpy(&r.v, &l, sizeof(l));
     std::memcpy(reinterpret_cast<char*>(&r.v) + sizeof(l), &h, sizeof(h));

@@ -125,8 +125,8 @@ void Preprocess(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptio
 template <typename S>
 void BackwardGaussians(const GaussiansT<S>& g, const CameraS<S>& cam, const RenderOptions& options,
                        const StateT<S>& st, const S* pair_grads, GradsT<S>* grads) {
-    // 1. Each visible Gaussian's pairs summed in tile order: pair slots are grouped by Gaussian in depth order,
-    // so this reads and writes sequentially.
+    // 1. Each visible Gaussian's pairs summed in tile order: pair slots are grouped by Gaussian in depth
+    // order, so this reads and writes sequentially.
     const int64_t m = static_cast<int64_t>(st.order.size());
     st.rank_grads.resize(static_cast<size_t>(m) * kPairGrads);
     st.rank_has.resize(static_cast<size_t>(m));
@@ -152,15 +152,17 @@ void BackwardGaussians(const GaussiansT<S>& g, const CameraS<S>& cam, const Rend
     const int64_t n = st.count;
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, (n + kGrain - 1) / kGrain),
                       [&](const tbb::blocked_range<int64_t>& range) {
-                          Kernels<S>::Backward(g, cam, options, st, rank_grads, rank_has, range.begin() * kGrain,
-                                               std::min(n, range.end() * kGrain), grads);
+                          Kernels<S>::Backward(g, cam, options, st, rank_grads, rank_has,
+                                               range.begin() * kGrain, std::min(n, range.end() * kGrain),
+                                               grads);
                       });
 }
 
-#define GH_INSTANTIATE(S)                                                                                      \
-    template CameraS<S> ConvertCamera<S>(const Camera&);                                                       \
-    template void Preprocess<S>(const GaussiansT<S>&, const CameraS<S>&, const RenderOptions&, int, StateT<S>*); \
-    template void BackwardGaussians<S>(const GaussiansT<S>&, const CameraS<S>&, const RenderOptions&,          \
+#define GH_INSTANTIATE(S)                                                                             \
+    template CameraS<S> ConvertCamera<S>(const Camera&);                                              \
+    template void Preprocess<S>(const GaussiansT<S>&, const CameraS<S>&, const RenderOptions&, int,   \
+                                StateT<S>*);                                                          \
+    template void BackwardGaussians<S>(const GaussiansT<S>&, const CameraS<S>&, const RenderOptions&, \
                                        const StateT<S>&, const S*, GradsT<S>*);
 GH_INSTANTIATE(float)
 GH_INSTANTIATE(double)

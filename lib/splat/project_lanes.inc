@@ -1,8 +1,8 @@
 // One source for every Gaussian's preprocessing and its transpose, generic over the lane type: L = double or
-// float (one Gaussian at a time) or the vector lane type F of lanes_vec.inc (4 or 8 Gaussians at a time, SoA).
-// Masks are decltype(L < L): bool or M. Included inside the namespace that instantiates it, after sh_basis.inc
-// and the lane helpers: by project.cpp for the scalar lanes, by kernels.inc for each ISA's vectors.
-// NOLINT(build/header_guard): meant for multiple inclusion.
+// float (one Gaussian at a time) or the vector lane type F of lanes_vec.inc (4 or 8 Gaussians at a time,
+// SoA). Masks are decltype(L < L): bool or M. Included inside the namespace that instantiates it, after
+// sh_basis.inc and the lane helpers: by project.cpp for the scalar lanes, by kernels.inc for each ISA's
+// vectors. NOLINT(build/header_guard): meant for multiple inclusion.
 
 template <typename L>
 using MaskOf = decltype(L(0) < L(0));
@@ -18,22 +18,22 @@ struct LaneGaussians {
 template <typename L>
 struct LaneProjection {
     using Mask = MaskOf<L>;
-    L p[3];       // view-space mean
-    L qn[4];      // normalised quaternion
+    L p[3];   // view-space mean
+    L qn[4];  // normalised quaternion
     L qnorm;
     L scale[3];
-    L rq[9];      // R(q)
-    L mq[9];      // R(q)·diag(s)
-    L cov3[9];    // world-space 3D covariance
-    L rx, ry;     // clamped x/z, y/z
+    L rq[9];    // R(q)
+    L mq[9];    // R(q)·diag(s)
+    L cov3[9];  // world-space 3D covariance
+    L rx, ry;   // clamped x/z, y/z
     Mask clamp_x, clamp_y;
-    L jw[6];      // J·W (2×3), W the camera rotation
-    L cov2[3];    // 2D covariance before the low-pass (A, B, C)
+    L jw[6];    // J·W (2×3), W the camera rotation
+    L cov2[3];  // 2D covariance before the low-pass (A, B, C)
     L det_dilated;
     Mask rho_clamped;
     L rho;
-    L opacity;    // sigmoid(logit)
-    L dir[3];     // unit view direction (camera centre → mean)
+    L opacity;  // sigmoid(logit)
+    L dir[3];   // unit view direction (camera centre → mean)
     L dir_len;
     L sh_out[3];  // SH before the +0.5 and clamp
     // The splat: mean in pixels, conic, effective opacity, colour, depth, 3σ radius.
@@ -51,8 +51,8 @@ struct LaneGrads {
 // Mip-Splatting Eq. 10). *invalid / *culled mark the lanes that failed a check, the first failing check
 // deciding, as in a scalar loop that returns at it (the pixel box is checked by the caller).
 template <typename L, typename S>
-void ProjectLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree, bool antialiased, S near_plane,
-                  LaneProjection<L>* proj, MaskOf<L>* invalid, MaskOf<L>* culled) {
+void ProjectLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree, bool antialiased,
+                  S near_plane, LaneProjection<L>* proj, MaskOf<L>* invalid, MaskOf<L>* culled) {
     using Mask = MaskOf<L>;
     LaneProjection<L>& w = *proj;
     const Mask none = L(0) < L(0);
@@ -73,7 +73,8 @@ void ProjectLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree, 
         for (int k = 0; k < n; ++k) ok = And(ok, IsFinite(x[k]));
         return ok;
     };
-    Mask params_ok = And(And(finite(g.mean, 3), finite(g.log_scale, 3)), And(finite(g.quat, 4), IsFinite(g.logit)));
+    Mask params_ok =
+        And(And(finite(g.mean, 3), finite(g.log_scale, 3)), And(finite(g.quat, 4), IsFinite(g.logit)));
     params_ok = And(params_ok, finite(g.sh, (degree + 1) * (degree + 1) * 3));
     mark(Not(params_ok), true);
     for (int r = 0; r < 3; ++r) {
@@ -84,7 +85,8 @@ void ProjectLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree, 
     mark(Not(w.p[2] > L(near_plane)), false);
 
     // Σ = R S Sᵀ Rᵀ (3DGS Eq. 6).
-    const L qq = g.quat[0] * g.quat[0] + g.quat[1] * g.quat[1] + g.quat[2] * g.quat[2] + g.quat[3] * g.quat[3];
+    const L qq =
+        g.quat[0] * g.quat[0] + g.quat[1] * g.quat[1] + g.quat[2] * g.quat[2] + g.quat[3] * g.quat[3];
     mark(Or(Not(qq > L(1e-20)), Not(IsFinite(qq))), true);
     w.qnorm = Sqrt(qq);
     for (int k = 0; k < 4; ++k) w.qn[k] = g.quat[k] / w.qnorm;
@@ -175,9 +177,10 @@ void ProjectLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree, 
 }
 
 // Where α = o·exp(power) ≥ 1/255 at all: q = dᵀ K d ≤ r2 = 2 ln(255 o), K the (float) conic, computed in
-// double lanes LD. *r2m is that bound with a margin that covers the float rounding of the tile kernels' power,
-// exp and α (so no pixel the kernels would keep is ever skipped; +Inf where the conic is degenerate), and the
-// box half-widths are the ellipse's, widened by 1e-5 relative and 1e-3 px for the rounding of u ± half.
+// double lanes LD. *r2m is that bound with a margin that covers the float rounding of the tile kernels'
+// power, exp and α (so no pixel the kernels would keep is ever skipped; +Inf where the conic is degenerate),
+// and the box half-widths are the ellipse's, widened by 1e-5 relative and 1e-3 px for the rounding of u ±
+// half.
 template <typename LD>
 void TightHalfWidths(LD ka, LD kb, LD kc, LD r2, LD radius, LD* r2m_out, LD* half_x, LD* half_y) {
     const LD kdet = ka * kc - kb * kb;
@@ -263,7 +266,8 @@ void BackwardLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree,
         }
     }
     // J W → J (row r of J W is Σ_k J[r][k] W[k][:]).
-    const L r0 = L(cam.rot[0]), r1 = L(cam.rot[1]), r2 = L(cam.rot[2]), r3 = L(cam.rot[3]), r4 = L(cam.rot[4]);
+    const L r0 = L(cam.rot[0]), r1 = L(cam.rot[1]), r2 = L(cam.rot[2]), r3 = L(cam.rot[3]),
+            r4 = L(cam.rot[4]);
     const L r5 = L(cam.rot[5]), r6 = L(cam.rot[6]), r7 = L(cam.rot[7]), r8 = L(cam.rot[8]);
     const L gj00 = g_jw[0] * r0 + g_jw[1] * r1 + g_jw[2] * r2;
     const L gj02 = g_jw[0] * r6 + g_jw[1] * r7 + g_jw[2] * r8;
@@ -283,7 +287,8 @@ void BackwardLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree,
     g_p[1] += fy * inv_z * g2d[kGv];
     g_p[2] += -(fx * w.p[0] * g2d[kGu] + fy * w.p[1] * g2d[kGv]) * inv_z2;
     for (int k = 0; k < 3; ++k) {
-        grads.mean[k] = g_mean[k] + (L(cam.rot[k]) * g_p[0] + L(cam.rot[3 + k]) * g_p[1] + L(cam.rot[6 + k]) * g_p[2]);
+        grads.mean[k] =
+            g_mean[k] + (L(cam.rot[k]) * g_p[0] + L(cam.rot[3 + k]) * g_p[1] + L(cam.rot[6 + k]) * g_p[2]);
     }
 
     // Σ3 = Mq Mqᵀ, Mq = R(q) diag(s): dMq = 2 G3 Mq.
@@ -302,10 +307,10 @@ void BackwardLanes(const LaneGaussians<L>& g, const CameraS<S>& cam, int degree,
     const L* G = g_rq;
     L g_qn[4];
     g_qn[0] = L(2) * (-qz * G[1] + qy * G[2] + qz * G[3] - qx * G[5] - qy * G[6] + qx * G[7]);
-    g_qn[1] = L(2) * (qy * G[1] + qz * G[2] + qy * G[3] - L(2) * qx * G[4] - qw * G[5] + qz * G[6] + qw * G[7] -
-                      L(2) * qx * G[8]);
-    g_qn[2] = L(2) * (L(-2) * qy * G[0] + qx * G[1] + qw * G[2] + qx * G[3] + qz * G[5] - qw * G[6] + qz * G[7] -
-                      L(2) * qy * G[8]);
+    g_qn[1] = L(2) * (qy * G[1] + qz * G[2] + qy * G[3] - L(2) * qx * G[4] - qw * G[5] + qz * G[6] +
+                      qw * G[7] - L(2) * qx * G[8]);
+    g_qn[2] = L(2) * (L(-2) * qy * G[0] + qx * G[1] + qw * G[2] + qx * G[3] + qz * G[5] - qw * G[6] +
+                      qz * G[7] - L(2) * qy * G[8]);
     g_qn[3] = L(2) * (L(-2) * qz * G[0] - qw * G[1] + qx * G[2] + qw * G[3] - L(2) * qz * G[4] + qy * G[5] +
                       qx * G[6] + qy * G[7]);
     const L qdot = g_qn[0] * qw + g_qn[1] * qx + g_qn[2] * qy + g_qn[3] * qz;
@@ -356,14 +361,14 @@ void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const Projec
         // Out through a lane-major buffer: one store per field vector, then each visible lane's record.
         enum { kU, kV, kA, kB, kC, kO, kR, kG, kBl, kZ, kR2, kX0, kY0, kX1, kY1, kOut };
         alignas(64) S buf[kOut][kLaneCount];
-        const L fields[kOut] = {w.u, w.v, w.a, w.b, w.c, w.o_eff, w.color[0], w.color[1], w.color[2],
-                                w.depth, r2m, box[0], box[1], box[2], box[3]};
+        const L fields[kOut] = {w.u,        w.v,     w.a, w.b,    w.c,    w.o_eff, w.color[0], w.color[1],
+                                w.color[2], w.depth, r2m, box[0], box[1], box[2],  box[3]};
         for (int f = 0; f < kOut; ++f) StoreLanes(fields[f], buf[f]);
         for (int l = 0; l < n; ++l) {
             const int64_t i = i0 + l;
-            const uint8_t status = LaneOf(invalid, l)                           ? kInvalid
+            const uint8_t status = LaneOf(invalid, l)                        ? kInvalid
                                    : (LaneOf(culled, l) || LaneOf(empty, l)) ? kCulled
-                                                                               : kVisible;
+                                                                             : kVisible;
             st->status[i] = status;
             if (status != kVisible) continue;
             Splat<S>& s = st->splats[i];
@@ -384,13 +389,13 @@ void PreprocessLanes(const GaussiansT<S>& g, const CameraS<S>& cam, const Projec
 }
 
 // Chains the summed pair gradients of the visible Gaussians among [begin, end) (rank_grads: per depth rank,
-// see BackwardGaussians) back to the parameters (+=). Index order keeps the parameter reads and gradient writes
-// sequential; only the sums are reached through st.rank (one 40-byte record per Gaussian). Gaussians whose
-// parameters no longer project as visible (changed since the forward pass) get nothing.
+// see BackwardGaussians) back to the parameters (+=). Index order keeps the parameter reads and gradient
+// writes sequential; only the sums are reached through st.rank (one 40-byte record per Gaussian). Gaussians
+// whose parameters no longer project as visible (changed since the forward pass) get nothing.
 template <typename L, typename S>
 void BackwardIndices(const GaussiansT<S>& g, const CameraS<S>& cam, const ProjectOptions& options,
-                     const StateT<S>& st, const S* rank_grads, const uint8_t* rank_has, int64_t begin, int64_t end,
-                     GradsT<S>* grads) {
+                     const StateT<S>& st, const S* rank_grads, const uint8_t* rank_has, int64_t begin,
+                     int64_t end, GradsT<S>* grads) {
     const int degree = st.sh_degree;
     const int k_stored = NumShCoeffs(g.sh_degree), k_eval = NumShCoeffs(degree);
     const S near_plane = static_cast<S>(options.near_plane);

@@ -161,8 +161,8 @@ void RenderBackwardT(const GaussiansT<S>& gaussians, const Camera& camera, const
 
 template void RenderT<float>(const GaussiansT<float>&, const Camera&, const RenderOptions&, ImagesT<float>*,
                              StateT<float>*, StateT<float>*);
-template void RenderT<double>(const GaussiansT<double>&, const Camera&, const RenderOptions&, ImagesT<double>*,
-                              StateT<double>*, StateT<double>*);
+template void RenderT<double>(const GaussiansT<double>&, const Camera&, const RenderOptions&,
+                              ImagesT<double>*, StateT<double>*, StateT<double>*);
 template void RenderBackwardT<float>(const GaussiansT<float>&, const Camera&, const RenderOptions&,
                                      const StateT<float>&, const GradImagesT<float>&, GradsT<float>*);
 template void RenderBackwardT<double>(const GaussiansT<double>&, const Camera&, const RenderOptions&,
@@ -186,8 +186,8 @@ GaussiansT<float> ToInternal(const GaussianView& view) {
 
 }  // namespace
 
-void Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options, RenderState* state,
-            RenderOutput* out) {
+void Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
+            RenderState* state, RenderOutput* out) {
     // The kernels write internal::ImagesT; the caller's buffers are swapped in and out (no copies).
     ImagesT<float> images;
     images.rgb.swap(out->rgb);
@@ -244,8 +244,8 @@ void RenderBackward(const GaussianView& gaussians, const Camera& camera, const R
     grads->sh.swap(out.sh);
 }
 
-void RenderViews(const GaussianView& gaussians, const std::vector<Camera>& cameras, const RenderOptions& options,
-                 ViewBatch* batch) {
+void RenderViews(const GaussianView& gaussians, const std::vector<Camera>& cameras,
+                 const RenderOptions& options, ViewBatch* batch) {
     batch->states.resize(cameras.size());
     batch->outputs.resize(cameras.size());
     tbb::parallel_for(size_t{0}, cameras.size(), [&](size_t v) {
@@ -266,10 +266,11 @@ void RenderViewsBackward(const GaussianView& gaussians, const std::vector<Camera
     if (grads->means.empty()) grads->Resize(n, gaussians.sh_degree);
     const size_t k = static_cast<size_t>(NumShCoeffs(gaussians.sh_degree));
     const size_t un = static_cast<size_t>(n);
-    if (grads->means.size() != un * 3 || grads->log_scales.size() != un * 3 || grads->quats.size() != un * 4 ||
-        grads->opacities.size() != un || grads->sh.size() != un * k * 3) {
+    if (grads->means.size() != un * 3 || grads->log_scales.size() != un * 3 ||
+        grads->quats.size() != un * 4 || grads->opacities.size() != un || grads->sh.size() != un * k * 3) {
         throw Error("RenderViewsBackward: the gradient buffers are sized for another Gaussian set (" +
-                    std::to_string(grads->means.size() / 3) + " means for " + std::to_string(n) + " Gaussians)");
+                    std::to_string(grads->means.size() / 3) + " means for " + std::to_string(n) +
+                    " Gaussians)");
     }
     batch->view_grads.resize(views);
     tbb::parallel_for(size_t{0}, views, [&](size_t v) {
@@ -286,12 +287,13 @@ void RenderViewsBackward(const GaussianView& gaussians, const std::vector<Camera
     // Ordered sum over views, in parallel over parameters.
     auto sum = [&](std::vector<float> GaussianGradients::*member) {
         std::vector<float>& dst = grads->*member;
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, dst.size(), 16384), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t v = 0; v < views; ++v) {
-                const std::vector<float>& src = batch->view_grads[v].*member;
-                for (size_t i = r.begin(); i < r.end(); ++i) dst[i] += src[i];
-            }
-        });
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, dst.size(), 16384),
+                          [&](const tbb::blocked_range<size_t>& r) {
+                              for (size_t v = 0; v < views; ++v) {
+                                  const std::vector<float>& src = batch->view_grads[v].*member;
+                                  for (size_t i = r.begin(); i < r.end(); ++i) dst[i] += src[i];
+                              }
+                          });
     };
     sum(&GaussianGradients::means);
     sum(&GaussianGradients::log_scales);

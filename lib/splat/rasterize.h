@@ -1,10 +1,9 @@
 // CPU Gaussian-splat rasteriser, forward and backward (3DGS, Kerbl et al. 2023; constants as INRIA / gsplat,
-// DESIGN.md §4). Multithreaded over 16×16 tiles, per-tile work clipped to each Gaussian's box, deterministic for
-// a fixed thread count.
+// DESIGN.md §4). Multithreaded over 16×16 tiles, per-tile work clipped to each Gaussian's box, deterministic
+// for a fixed thread count.
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -30,11 +29,11 @@ GaussianView ViewOf(const io::GaussianCloud& cloud);
 
 struct RenderOptions {
     Eigen::Vector3f background = Eigen::Vector3f::Zero();
-    float near_plane = 0.2f;        // cull view-space z ≤ near (INRIA)
-    bool antialiased = false;       // Mip-Splatting opacity compensation
-    int sh_degree = -1;             // evaluate at most this degree (−1: the view's own)
-    bool depth_outputs = true;      // write RenderOutput::depth and depth_expected (false: left empty; the
-                                    // backward still takes depth gradients)
+    float near_plane = 0.2f;    // cull view-space z ≤ near (INRIA)
+    bool antialiased = false;   // Mip-Splatting opacity compensation
+    int sh_degree = -1;         // evaluate at most this degree (−1: the view's own)
+    bool depth_outputs = true;  // write RenderOutput::depth and depth_expected (false: left empty; the
+                                // backward still takes depth gradients)
 };
 
 // Everything the backward pass needs from the forward pass (projected 2D quantities, tile lists, final
@@ -76,14 +75,14 @@ class RenderScratch {
 // Per-pixel images, row-major, top row first.
 struct RenderOutput {
     int width = 0, height = 0;
-    std::vector<float> rgb;          // H×W×3, linear, not clamped
-    std::vector<float> alpha;        // H×W, 1 − T_final
-    std::vector<float> depth;        // H×W, "D" = Σ w z
+    std::vector<float> rgb;             // H×W×3, linear, not clamped
+    std::vector<float> alpha;           // H×W, 1 − T_final
+    std::vector<float> depth;           // H×W, "D" = Σ w z
     std::vector<float> depth_expected;  // H×W, "ED" = Σ w z / Σ w (0 where Σ w = 0)
     // Counts for diagnostics.
-    int64_t num_visible = 0;         // Gaussians that touched at least one tile
-    int64_t num_skipped_invalid = 0; // non-finite or degenerate parameters, skipped
-    RenderScratch scratch;           // reused by the next Render into this output without a RenderState
+    int64_t num_visible = 0;          // Gaussians that touched at least one tile
+    int64_t num_skipped_invalid = 0;  // non-finite or degenerate parameters, skipped
+    RenderScratch scratch;            // reused by the next Render into this output without a RenderState
 };
 
 // Renders one view. When `state` is given, it is filled for RenderBackward.
@@ -91,16 +90,17 @@ RenderOutput Render(const GaussianView& gaussians, const Camera& camera, const R
                     RenderState* state = nullptr);
 
 // The same into caller-owned buffers: `out`'s vectors are resized only when the image size changes and are
-// never zero-filled (every pixel is written), so rendering every frame into one RenderOutput allocates nothing.
-void Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options, RenderState* state,
-            RenderOutput* out);
+// never zero-filled (every pixel is written), so rendering every frame into one RenderOutput allocates
+// nothing.
+void Render(const GaussianView& gaussians, const Camera& camera, const RenderOptions& options,
+            RenderState* state, RenderOutput* out);
 
 // dL/d(output image): any may be empty (= zero). Sizes as in RenderOutput.
 struct RenderGradients {
-    std::vector<float> rgb;              // H×W×3
-    std::vector<float> alpha;            // H×W
-    std::vector<float> depth;            // H×W (D)
-    std::vector<float> depth_expected;   // H×W (ED)
+    std::vector<float> rgb;             // H×W×3
+    std::vector<float> alpha;           // H×W
+    std::vector<float> depth;           // H×W (D)
+    std::vector<float> depth_expected;  // H×W (ED)
 };
 
 // dL/d(parameter) in the stored parameterisation, same layouts as GaussianView. Accumulated (+=) into the
@@ -119,14 +119,14 @@ void RenderBackward(const GaussianView& gaussians, const Camera& camera, const R
 
 // Buffers for a batch of views, reused across iterations (nothing is allocated once sizes settle).
 struct ViewBatch {
-    std::vector<RenderState> states;              // one per view, for RenderViewsBackward
-    std::vector<RenderOutput> outputs;            // one per view
-    std::vector<GaussianGradients> view_grads;    // scratch: each view's gradients before the ordered sum
+    std::vector<RenderState> states;            // one per view, for RenderViewsBackward
+    std::vector<RenderOutput> outputs;          // one per view
+    std::vector<GaussianGradients> view_grads;  // scratch: each view's gradients before the ordered sum
 };
 
 // Renders every camera (views in parallel, each as Render would: the same images bit for bit).
-void RenderViews(const GaussianView& gaussians, const std::vector<Camera>& cameras, const RenderOptions& options,
-                 ViewBatch* batch);
+void RenderViews(const GaussianView& gaussians, const std::vector<Camera>& cameras,
+                 const RenderOptions& options, ViewBatch* batch);
 
 // Back-propagates grad_outputs[v] through view v of the last RenderViews and accumulates (+=) the sum over
 // views into `grads` (resized, zero-filled, if empty). Views run in parallel into their own buffers and are

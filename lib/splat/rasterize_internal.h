@@ -1,5 +1,6 @@
-// Internals of the rasteriser shared by rasterize.cpp and the tests: the kernel is templated on the scalar type
-// (float in production, double for finite-difference gradient checks); both are instantiated in rasterize.cpp.
+// Internals of the rasteriser shared by rasterize.cpp and the tests: the kernel is templated on the scalar
+// type (float in production, double for finite-difference gradient checks); both are instantiated in
+// rasterize.cpp.
 #pragma once
 
 #include <cmath>
@@ -48,8 +49,8 @@ template <>
 void BackwardTile<float>(int tile, const float background[3], const StateT<float>& st,
                          const GradImagesT<float>& grad_out, float* pair_grads);
 
-// With `state`, it is filled for the backward pass; without one, `scratch` (if given) is used as working memory
-// and nothing is kept for a backward pass.
+// With `state`, it is filled for the backward pass; without one, `scratch` (if given) is used as working
+// memory and nothing is kept for a backward pass.
 template <typename S>
 void RenderT(const GaussiansT<S>& gaussians, const Camera& camera, const RenderOptions& options,
              ImagesT<S>* out, StateT<S>* state, StateT<S>* scratch = nullptr);

@@ -46,7 +46,8 @@ inline void BasisAndGrad(int degree, const T d[3], T* basis, T* grad) {
         T(kC3[3]) * (6 * zz - 3 * xx - 3 * yy));
     set(13, T(kC3[4]) * x * (4 * zz - xx - yy), T(kC3[4]) * (4 * zz - 3 * xx - yy), T(kC3[4]) * (-2 * x * y),
         T(kC3[4]) * 8 * x * z);
-    set(14, T(kC3[5]) * z * (xx - yy), T(kC3[5]) * 2 * x * z, T(kC3[5]) * (-2 * y * z), T(kC3[5]) * (xx - yy));
+    set(14, T(kC3[5]) * z * (xx - yy), T(kC3[5]) * 2 * x * z, T(kC3[5]) * (-2 * y * z),
+        T(kC3[5]) * (xx - yy));
     set(15, T(kC3[6]) * x * (xx - 3 * yy), T(kC3[6]) * (3 * xx - 3 * yy), T(kC3[6]) * (-6 * x * y), T(0));
 }
 
@@ -67,7 +68,8 @@ inline void ShEval(int degree, const T* coeffs, const T dir[3], T out[3]) {
 
 // g_coeffs[k*3 + c] += Y_k g_out[c] (may be null); g_dir += Σ coeffs·g_out ∂Y/∂d.
 template <typename T>
-inline void ShEvalVjp(int degree, const T* coeffs, const T dir[3], const T g_out[3], T* g_coeffs, T g_dir[3]) {
+inline void ShEvalVjp(int degree, const T* coeffs, const T dir[3], const T g_out[3], T* g_coeffs,
+                      T g_dir[3]) {
     T basis[16], grad[48];
     sh_detail::BasisAndGrad<T>(degree, dir, basis, grad);
     const int k_count = (degree + 1) * (degree + 1);
@@ -75,7 +77,8 @@ inline void ShEvalVjp(int degree, const T* coeffs, const T dir[3], const T g_out
         if (g_coeffs) {
             for (int c = 0; c < 3; ++c) g_coeffs[k * 3 + c] += basis[k] * g_out[c];
         }
-        const T weight = coeffs[k * 3 + 0] * g_out[0] + coeffs[k * 3 + 1] * g_out[1] + coeffs[k * 3 + 2] * g_out[2];
+        const T weight =
+            coeffs[k * 3 + 0] * g_out[0] + coeffs[k * 3 + 1] * g_out[1] + coeffs[k * 3 + 2] * g_out[2];
         for (int a = 0; a < 3; ++a) g_dir[a] += weight * grad[k * 3 + a];
     }
 }

@@ -130,8 +130,8 @@ struct PairBox {
 };
 
 // Narrows the block columns [*b0, *b1] of block row `by` to the ellipse's rows; false when all are empty.
-inline bool BlockRowColumns(const RowExtent& extent, const PairBox& box, const TileLanes& lanes, int by, float v,
-                            int* b0, int* b1) {
+inline bool BlockRowColumns(const RowExtent& extent, const PairBox& box, const TileLanes& lanes, int by,
+                            float v, int* b0, int* b1) {
     *b0 = box.bx0;
     *b1 = box.bx1;
     if (!extent.bounded) return true;
@@ -155,7 +155,8 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
     const int tx = tile % st->tiles_x, ty = tile / st->tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int tw = std::min(kTileSize, st->width - x0), th = std::min(kTileSize, st->height - y0);
-    V8 trans[kTileBlocks], cr[kTileBlocks], cg[kTileBlocks], cb[kTileBlocks], dep[kTileBlocks], wsum[kTileBlocks];
+    V8 trans[kTileBlocks], cr[kTileBlocks], cg[kTileBlocks], cb[kTileBlocks], dep[kTileBlocks],
+        wsum[kTileBlocks];
     I8 live[kTileBlocks], last[kTileBlocks];
     const TileLanes lanes(x0, y0);
     int live_count = 0;
@@ -270,12 +271,12 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
                 std::memcpy(&r4, rs + l0, 16);
                 std::memcpy(&g4, gs + l0, 16);
                 std::memcpy(&b4, bs + l0, 16);
-                const V4 rg = __builtin_shufflevector(r4, g4, 0, 4, 1, 5);        // r0 g0 r1 g1
-                const V4 gb = __builtin_shufflevector(g4, b4, 1, 5, 2, 6);        // g1 b1 g2 b2
-                const V4 rg3 = __builtin_shufflevector(r4, g4, 3, 7, 3, 7);       // r3 g3 . .
-                const V4 o0 = __builtin_shufflevector(rg, b4, 0, 1, 4, 2);        // r0 g0 b0 r1
-                const V4 o1 = __builtin_shufflevector(gb, r4, 0, 1, 6, 2);        // g1 b1 r2 g2
-                const V4 o2 = __builtin_shufflevector(b4, rg3, 2, 4, 5, 3);       // b2 r3 g3 b3
+                const V4 rg = __builtin_shufflevector(r4, g4, 0, 4, 1, 5);   // r0 g0 r1 g1
+                const V4 gb = __builtin_shufflevector(g4, b4, 1, 5, 2, 6);   // g1 b1 g2 b2
+                const V4 rg3 = __builtin_shufflevector(r4, g4, 3, 7, 3, 7);  // r3 g3 . .
+                const V4 o0 = __builtin_shufflevector(rg, b4, 0, 1, 4, 2);   // r0 g0 b0 r1
+                const V4 o1 = __builtin_shufflevector(gb, r4, 0, 1, 6, 2);   // g1 b1 r2 g2
+                const V4 o2 = __builtin_shufflevector(b4, rg3, 2, 4, 5, 3);  // b2 r3 g3 b3
                 std::memcpy(rgb_out + pix * 3, &o0, 16);
                 std::memcpy(rgb_out + pix * 3 + 4, &o1, 16);
                 std::memcpy(rgb_out + pix * 3 + 8, &o2, 16);
@@ -300,7 +301,8 @@ void ForwardTileT(int tile, const float background[3], StateT<float>* st, Images
     }
 }
 
-void ForwardTileF(int tile, const float background[3], bool write_state, StateT<float>* st, ImagesT<float>* out) {
+void ForwardTileF(int tile, const float background[3], bool write_state, StateT<float>* st,
+                  ImagesT<float>* out) {
     const bool depth = !out->depth.empty();
     if (write_state) {
         return depth ? ForwardTileT<true, true>(tile, background, st, out)
@@ -322,7 +324,8 @@ inline void ReduceAccumulators(const V8 acc[kPairGrads], float* dst) {
                       __builtin_shufflevector(acc[k], acc[k], 8, 9, 10, 11, 12, 13, 14, 15);
         h[k] = __builtin_shufflevector(e, e, 0, 1, 2, 3) + __builtin_shufflevector(e, e, 4, 5, 6, 7);
 #elif GH_LANES == 8
-        h[k] = __builtin_shufflevector(acc[k], acc[k], 0, 1, 2, 3) + __builtin_shufflevector(acc[k], acc[k], 4, 5, 6, 7);
+        h[k] = __builtin_shufflevector(acc[k], acc[k], 0, 1, 2, 3) +
+               __builtin_shufflevector(acc[k], acc[k], 4, 5, 6, 7);
 #else
         h[k] = acc[k];
 #endif
@@ -332,13 +335,14 @@ inline void ReduceAccumulators(const V8 acc[kPairGrads], float* dst) {
         const V4 a = h[4 * g], b = h[4 * g + 1], c = h[4 * g + 2], d = h[4 * g + 3];
         const V4 ab = __builtin_shufflevector(a, b, 0, 4, 2, 6) + __builtin_shufflevector(a, b, 1, 5, 3, 7);
         const V4 cd = __builtin_shufflevector(c, d, 0, 4, 2, 6) + __builtin_shufflevector(c, d, 1, 5, 3, 7);
-        const V4 sum = __builtin_shufflevector(ab, cd, 0, 1, 4, 5) + __builtin_shufflevector(ab, cd, 2, 3, 6, 7);
+        const V4 sum =
+            __builtin_shufflevector(ab, cd, 0, 1, 4, 5) + __builtin_shufflevector(ab, cd, 2, 3, 6, 7);
         for (int l = 0; l < 4 && 4 * g + l < kPairGrads; ++l) dst[4 * g + l] = sum[l];
     }
 }
 
-void BackwardTileF(int tile, const float background[3], const StateT<float>& st, const GradImagesT<float>& grad_out,
-                   float* pair_grads) {
+void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
+                   const GradImagesT<float>& grad_out, float* pair_grads) {
     const int tx = tile % st.tiles_x, ty = tile / st.tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int tw = std::min(kTileSize, st.width - x0), th = std::min(kTileSize, st.height - y0);
@@ -382,8 +386,8 @@ void BackwardTileF(int tile, const float background[3], const StateT<float>& st,
     const V8 zero = Splat8(0.f), one = Splat8(1.f);
     const Splat<float>* splats = st.splats.data();
     const int32_t* entries = st.tile_entries.data();
-    // Slots are pair-major (StateT::entry_pairs): each Gaussian's pairs end up side by side for the reduction.
-    // Pairs behind every pixel's last contributor get zeros.
+    // Slots are pair-major (StateT::entry_pairs): each Gaussian's pairs end up side by side for the
+    // reduction. Pairs behind every pixel's last contributor get zeros.
     const int64_t* const entry_pairs = st.entry_pairs.data();
     for (int64_t e = begin + max_last; e < st.tile_offsets[tile + 1]; ++e) {
         std::fill_n(pair_grads + entry_pairs[e] * kPairGrads, kPairGrads, 0.f);

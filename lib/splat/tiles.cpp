@@ -111,7 +111,6 @@ void ForwardTile(int tile, const S background[3], bool write_state, StateT<S>* s
     }
 }
 
-
 // Back to front over one tile: T ← T/(1 − α) recovers each contribution's transmittance; Q carries the
 // cotangent-weighted sum of everything behind (colour, depth, background) minus the alpha term, so
 // dL/dα_i = T_i (g_C·c_i + g_D z_i) − Q/(1 − α_i).
@@ -189,8 +188,8 @@ void BackwardTile(int tile, const S background[3], const StateT<S>& st, const Gr
                     const S gauss = ExpNonPositive(power);
                     const S raw_alpha = o * gauss;
                     const S alpha = std::min(max_alpha, raw_alpha);
-                    const bool use = lx >= lx0 && lx <= lx1 && index < last[p] && power <= S(0) &&
-                                     alpha >= min_alpha;
+                    const bool use =
+                        lx >= lx0 && lx <= lx1 && index < last[p] && power <= S(0) && alpha >= min_alpha;
                     const S one_minus = S(1) - alpha;
                     const S t_here = trans[p] / one_minus;
                     const S weight = alpha * t_here;
@@ -255,6 +254,7 @@ void BackwardTile<float>(int tile, const float background[3], const StateT<float
 }
 
 template void ForwardTile<double>(int, const double[3], bool, StateT<double>*, ImagesT<double>*);
-template void BackwardTile<double>(int, const double[3], const StateT<double>&, const GradImagesT<double>&, double*);
+template void BackwardTile<double>(int, const double[3], const StateT<double>&, const GradImagesT<double>&,
+                                   double*);
 
 }  // namespace gh::splat::internal

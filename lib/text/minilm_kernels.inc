@@ -161,7 +161,9 @@ inline void Transform(float* x, int64_t n, F f) {
     }
 }
 
-void GeluN(float* x, int64_t n) { Transform(x, n, [](VF v) { return Gelu(v); }); }
+void GeluN(float* x, int64_t n) {
+    Transform(x, n, [](VF v) { return Gelu(v); });
+}
 
 // row ← exp(row − max row) for n ≥ 1 values; returns 1 / Σ row, the softmax's normalisation, which the
 // caller applies to the n × 32 product with the values rather than to the n × n weights.

@@ -44,7 +44,8 @@ TEST(BodyToGaussians, VertexModeBindsEachVertexToAFaceCorner) {
         ASSERT_GE(f, 0);
         double b2 = 1.0 - c.binding.b0[v] - c.binding.b1[v];
         Eigen::Vector3d p = c.binding.b0[v] * m.v_template.row(m.faces(f, 0)) +
-                            c.binding.b1[v] * m.v_template.row(m.faces(f, 1)) + b2 * m.v_template.row(m.faces(f, 2));
+                            c.binding.b1[v] * m.v_template.row(m.faces(f, 1)) +
+                            b2 * m.v_template.row(m.faces(f, 2));
         EXPECT_LT((p - m.v_template.row(v).transpose()).norm(), 1e-7);
         EXPECT_EQ(c.binding.part[v], m.part_labels[v]);
         // Flat along the normal: the third axis (smallest scale) is the rotated z axis, which is ±Y here.

@@ -34,7 +34,8 @@ TEST(PoseBody, RestPoseReproducesTemplateAndJoints) {
     BodyModel m = MakeSyntheticModel();
     PosedBody p = PoseBody(m, BodyPose{});
     EXPECT_LT((p.vertices - m.v_template).cwiseAbs().maxCoeff(), 1e-15);
-    for (int k = 0; k < kNumSmplJoints; ++k) EXPECT_LT((Row(p.joints, k) - Row(m.v_template, k)).norm(), 1e-15);
+    for (int k = 0; k < kNumSmplJoints; ++k)
+        EXPECT_LT((Row(p.joints, k) - Row(m.v_template, k)).norm(), 1e-15);
 }
 
 TEST(PoseBody, ShoulderRotationMovesTheArmInClosedForm) {
@@ -121,15 +122,18 @@ TEST(LoadBodyModel, RejectsMalformedArchives) {
     std::vector<Case> cases = {
         {"v_template", io::Array::From<double>({3, 4}, std::vector<double>(12)), false, "key 'v_template'"},
         {"weights", io::Array(), true, "key 'weights' is missing"},
-        {"kintree_table", io::Array::From<int64_t>({2, 3}, {-1, 0, 0, 0, 1, 2}), false, "key 'kintree_table'"},
+        {"kintree_table", io::Array::From<int64_t>({2, 3}, {-1, 0, 0, 0, 1, 2}), false,
+         "key 'kintree_table'"},
         {"f", io::Array::From<int64_t>({1, 3}, {0, 1, 999}), false, "key 'f' vertex index 999"},
         {"weights", io::Array::From<double>({26, 24}, std::vector<double>(26 * 24, 0.5)), false,
          "key 'weights' row 0"},
     };
     for (const Case& c : cases) {
         io::Npz npz = SyntheticModelNpz(ref);
-        if (c.erase) npz.Erase(c.key);
-        else npz.Set(c.key, c.value);
+        if (c.erase)
+            npz.Erase(c.key);
+        else
+            npz.Set(c.key, c.value);
         io::WriteNpz(path, npz);
         try {
             LoadBodyModel(path);
@@ -154,7 +158,8 @@ io::Npz SmplxLikeNpz() {
     std::vector<double> vt(3 * V), w(V * J, 0.0), jr(J * V, 0.0);
     for (int k = 0; k < J; ++k) {
         const int src = k < 22 ? k : (k < 25 ? 15 : (k < 40 ? 22 : 23));
-        for (int c = 0; c < 3; ++c) vt[3 * k + c] = syn.v_template(src, c) + (k >= 22 ? 0.01 * (k - 21) : 0.0);
+        for (int c = 0; c < 3; ++c)
+            vt[3 * k + c] = syn.v_template(src, c) + (k >= 22 ? 0.01 * (k - 21) : 0.0);
         w[k * J + k] = 1;
         jr[k * V + k] = 1;
     }
@@ -193,12 +198,14 @@ TEST(LoadBodyModel, SmplxLayoutDrivesTheBodyJointsOnly) {
         Eigen::Vector3d expected = shoulder + r * (Eigen::Vector3d(m.v_template.row(k)) - shoulder);
         EXPECT_LT((Row(p.vertices, k) - expected).norm(), 1e-12) << k;
     }
-    EXPECT_LT((Row(p.vertices, 41) - Eigen::Vector3d(m.v_template.row(41))).norm(), 1e-15);  // right hand at rest
+    EXPECT_LT((Row(p.vertices, 41) - Eigen::Vector3d(m.v_template.row(41))).norm(),
+              1e-15);  // right hand at rest
     EXPECT_LT((p.smpl_joints().row(22) - p.joints.row(28)).norm(), 1e-15);
 }
 
-// A random 60-vertex model with non-zero posedirs and shapedirs, posed by smplx (scripts/make_posedirs_golden.py):
-// checks the pose-feature ordering of the pose blend shapes, which the default body (zero posedirs) cannot.
+// A random 60-vertex model with non-zero posedirs and shapedirs, posed by smplx
+// (scripts/make_posedirs_golden.py): checks the pose-feature ordering of the pose blend shapes, which the
+// default body (zero posedirs) cannot.
 TEST(PoseBody, MatchesSmplxWithPoseBlendShapes) {
     BodyModel m = LoadBodyModel(std::string(GH_TEST_DATA) + "/body/random_smpl.npz");
     ASSERT_GT(m.posedirs.size(), 0);
@@ -210,9 +217,11 @@ TEST(PoseBody, MatchesSmplxWithPoseBlendShapes) {
     for (size_t i = 0; i < poses.size(); ++i) {
         PosedBody p = PoseBody(m, poses[i]);
         for (int v = 0; v < V; ++v)
-            for (int c = 0; c < 3; ++c) worst_v = std::max(worst_v, std::abs(p.vertices(v, c) - verts[(i * V + v) * 3 + c]));
+            for (int c = 0; c < 3; ++c)
+                worst_v = std::max(worst_v, std::abs(p.vertices(v, c) - verts[(i * V + v) * 3 + c]));
         for (int k = 0; k < kNumSmplJoints; ++k)
-            for (int c = 0; c < 3; ++c) worst_j = std::max(worst_j, std::abs(p.joints(k, c) - joints[(i * 24 + k) * 3 + c]));
+            for (int c = 0; c < 3; ++c)
+                worst_j = std::max(worst_j, std::abs(p.joints(k, c) - joints[(i * 24 + k) * 3 + c]));
     }
     // smplx adds 1e-8 to every rotation vector before its norm (Rodrigues): agreement is ~1e-7 m, whereas a
     // wrong pose-feature order or transposed posedirs is off by decimetres here.
@@ -223,8 +232,8 @@ TEST(PoseBody, MatchesSmplxWithPoseBlendShapes) {
 TEST(PosesFromNpz, AcceptsSmplAndSmplHLayouts) {
     io::Npz npz("pose.npz");
     std::vector<float> poses(2 * 156, 0.f);
-    poses[3 * 16 + 2] = 0.5f;          // left shoulder of pose 0
-    poses[156 + 3 * 22] = 0.9f;        // a finger of pose 1: SMPL-H hands are ignored
+    poses[3 * 16 + 2] = 0.5f;    // left shoulder of pose 0
+    poses[156 + 3 * 22] = 0.9f;  // a finger of pose 1: SMPL-H hands are ignored
     npz.Set("poses", io::Array::From<float>({2, 156}, poses));
     npz.Set("betas", io::Array::From<float>({10}, std::vector<float>(10, 0.25f)));
     npz.Set("trans", io::Array::From<float>({2, 3}, {0, 0, 0, 1, 2, 3}));

@@ -1,10 +1,9 @@
 // Checks on the shipped free body model (data/body/anny_smpl.npz): the LBS golden file from the smplx package
 // (scripts/make_lbs_golden.py) and sane part labels.
-#include <gtest/gtest.h>
-
 #include <CGAL/Orthogonal_k_neighbor_search.h>
 #include <CGAL/Search_traits_3.h>
 #include <CGAL/Simple_cartesian.h>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 
@@ -51,8 +50,10 @@ TEST(DefaultModel, MatchesTheSmplxGolden) {
     std::vector<double> verts = golden.GetDoubles("vertices");
     std::vector<double> joints = golden.GetDoubles("joints");
     std::vector<int64_t> ids;
-    if (golden.Has("vertex_ids")) ids = golden.GetInts("vertex_ids");
-    else for (int v = 0; v < Model().num_vertices(); ++v) ids.push_back(v);
+    if (golden.Has("vertex_ids"))
+        ids = golden.GetInts("vertex_ids");
+    else
+        for (int v = 0; v < Model().num_vertices(); ++v) ids.push_back(v);
     const int64_t nv = static_cast<int64_t>(ids.size());
     ASSERT_GE(poses.size(), 5u);
     double worst_v = 0, worst_j = 0;
@@ -63,7 +64,8 @@ TEST(DefaultModel, MatchesTheSmplxGolden) {
                 worst_v = std::max(worst_v, std::abs(p.vertices(ids[a], c) - verts[(i * nv + a) * 3 + c]));
         RowMatrixX3d sj = p.smpl_joints();
         for (int k = 0; k < kNumSmplJoints; ++k)
-            for (int c = 0; c < 3; ++c) worst_j = std::max(worst_j, std::abs(sj(k, c) - joints[(i * 24 + k) * 3 + c]));
+            for (int c = 0; c < 3; ++c)
+                worst_j = std::max(worst_j, std::abs(sj(k, c) - joints[(i * 24 + k) * 3 + c]));
     }
     EXPECT_LT(worst_v, 1e-5) << "max vertex difference (m)";
     EXPECT_LT(worst_j, 1e-5) << "max joint difference (m)";
@@ -94,9 +96,12 @@ TEST(DefaultModel, PartLabelsAreCompleteAndMirrorSymmetric) {
     using K = CGAL::Simple_cartesian<double>;
     using Search = CGAL::Orthogonal_k_neighbor_search<CGAL::Search_traits_3<K>>;
     std::vector<K::Point_3> pts;
-    for (int v = 0; v < m.num_vertices(); ++v) pts.emplace_back(m.v_template(v, 0), m.v_template(v, 1), m.v_template(v, 2));
+    for (int v = 0; v < m.num_vertices(); ++v)
+        pts.emplace_back(m.v_template(v, 0), m.v_template(v, 1), m.v_template(v, 2));
     Search::Tree tree(pts.begin(), pts.end());
-    auto index_of = [&](const K::Point_3& p) { return static_cast<int>(std::find(pts.begin(), pts.end(), p) - pts.begin()); };
+    auto index_of = [&](const K::Point_3& p) {
+        return static_cast<int>(std::find(pts.begin(), pts.end(), p) - pts.begin());
+    };
     const uint8_t mirror[kNumParts] = {kHead, kRightArm, kLeftArm, kTorso, kRightLeg, kLeftLeg};
     int agree = 0, total = 0;
     for (int v = 0; v < m.num_vertices(); v += 7) {

@@ -1,10 +1,10 @@
 // The posed-mesh PLY writer (through io/ply) and the OpenMesh reader for user meshes.
 #include "body/mesh_io.h"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
 
@@ -22,7 +22,9 @@ fs::path TempDir() {
     return dir;
 }
 
-void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void WriteText(const fs::path& path, const std::string& text) {
+    std::ofstream(path, std::ios::binary) << text;
+}
 
 TEST(WriteBodyMesh, FacesKeepTheirOrderAndPartsTheirLabels) {
     const fs::path dir = TempDir();

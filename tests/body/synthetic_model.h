@@ -1,5 +1,5 @@
-// A tiny SMPL-layout model built in code: vertex j (< 24) sits on joint j and is skinned only to it, the joint
-// regressor picks exactly that vertex, so every posed joint and vertex has a closed form.
+// A tiny SMPL-layout model built in code: vertex j (< 24) sits on joint j and is skinned only to it, the
+// joint regressor picks exactly that vertex, so every posed joint and vertex has a closed form.
 #pragma once
 
 #include "body/body_model.h"
@@ -11,11 +11,12 @@ inline BodyModel MakeSyntheticModel() {
     BodyModel m;
     m.source = "synthetic";
     // Rough T-pose joint layout (metres, Y up, left = +X).
-    const double j[kNumSmplJoints][3] = {
-        {0, 0.9, 0},      {0.1, 0.85, 0},   {-0.1, 0.85, 0}, {0, 1.0, 0},    {0.1, 0.5, 0},   {-0.1, 0.5, 0},
-        {0, 1.15, 0},     {0.1, 0.1, 0},    {-0.1, 0.1, 0},  {0, 1.3, 0},    {0.1, 0.02, 0.1}, {-0.1, 0.02, 0.1},
-        {0, 1.5, 0},      {0.08, 1.42, 0},  {-0.08, 1.42, 0}, {0, 1.6, 0.02}, {0.2, 1.42, 0},  {-0.2, 1.42, 0},
-        {0.45, 1.42, 0},  {-0.45, 1.42, 0}, {0.7, 1.42, 0},  {-0.7, 1.42, 0}, {0.8, 1.42, 0},  {-0.8, 1.42, 0}};
+    const double j[kNumSmplJoints][3] = {{0, 0.9, 0},    {0.1, 0.85, 0},  {-0.1, 0.85, 0},  {0, 1.0, 0},
+                                         {0.1, 0.5, 0},  {-0.1, 0.5, 0},  {0, 1.15, 0},     {0.1, 0.1, 0},
+                                         {-0.1, 0.1, 0}, {0, 1.3, 0},     {0.1, 0.02, 0.1}, {-0.1, 0.02, 0.1},
+                                         {0, 1.5, 0},    {0.08, 1.42, 0}, {-0.08, 1.42, 0}, {0, 1.6, 0.02},
+                                         {0.2, 1.42, 0}, {-0.2, 1.42, 0}, {0.45, 1.42, 0},  {-0.45, 1.42, 0},
+                                         {0.7, 1.42, 0}, {-0.7, 1.42, 0}, {0.8, 1.42, 0},   {-0.8, 1.42, 0}};
     const int V = kNumSmplJoints + 2;
     m.v_template.resize(V, 3);
     for (int k = 0; k < kNumSmplJoints; ++k) m.v_template.row(k) << j[k][0], j[k][1], j[k][2];
@@ -55,7 +56,8 @@ inline io::Npz SyntheticModelNpz(const BodyModel& m) {
     for (int64_t r = 0; r < 3 * V; ++r)
         for (int64_t b = 0; b < B; ++b) sd[r * B + b] = m.shapedirs(r, b);
     npz.Set("shapedirs", io::Array::From<double>({V, 3, B}, sd));
-    npz.Set("posedirs", io::Array::From<double>({V, 3, 9 * (J - 1)}, std::vector<double>(3 * V * 9 * (J - 1), 0.0)));
+    npz.Set("posedirs",
+            io::Array::From<double>({V, 3, 9 * (J - 1)}, std::vector<double>(3 * V * 9 * (J - 1), 0.0)));
     std::vector<double> jr(J * V), w(V * J);
     for (int64_t a = 0; a < J; ++a)
         for (int64_t v = 0; v < V; ++v) jr[a * V + v] = m.j_regressor(a, v), w[v * J + a] = m.weights(v, a);

@@ -65,7 +65,8 @@ TEST_P(FidGolden, MatchesScipyReferenceAndExactValue) {
 INSTANTIATE_TEST_SUITE_P(BothPaths, FidGolden,
                          ::testing::Values(SqrtMethod::kSingularValues, SqrtMethod::kEigenvalues),
                          [](const auto& info) {
-                             return info.param == SqrtMethod::kSingularValues ? "SingularValues" : "Eigenvalues";
+                             return info.param == SqrtMethod::kSingularValues ? "SingularValues"
+                                                                              : "Eigenvalues";
                          });
 
 // Nearly identical sets with covariance eigenvalues over twelve decades (FID ≈ 1.7e-5 from terms ≈ 1):
@@ -207,7 +208,8 @@ TEST(Fid, IllConditionedCovarianceKeepsAccuracy) {
     for (const int64_t d : {12, 300}) {
         SCOPED_TRACE(d);
         RowMatrixXd x = Gaussian(3 * d + 1000, d, 6);
-        for (int64_t k = 0; k < d; ++k) x.col(k) *= std::pow(10.0, 12.0 * static_cast<double>(k) / static_cast<double>(d - 1) - 6.0);
+        for (int64_t k = 0; k < d; ++k)
+            x.col(k) *= std::pow(10.0, 12.0 * static_cast<double>(k) / static_cast<double>(d - 1) - 6.0);
         const Moments mx = ComputeMoments(x);
         const double expected = mx.mean.squaredNorm() + mx.cov.trace();
         FidOptions exact;

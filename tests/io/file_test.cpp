@@ -97,7 +97,8 @@ TEST(StagedFolder, NewFolderAppearsWholeWithItsParents) {
         EXPECT_FALSE(fs::exists(root / "a/b/out"));
         stage.Publish();
     }
-    EXPECT_EQ(Snapshot(root / "a/b/out"), (std::map<std::string, std::string>{{"1.png", "one"}, {"cameras.json", "{}"}}));
+    EXPECT_EQ(Snapshot(root / "a/b/out"),
+              (std::map<std::string, std::string>{{"1.png", "one"}, {"cameras.json", "{}"}}));
     EXPECT_EQ(Snapshot(root / "a/b").size(), 1u);  // no stage left beside it
     {
         // Unpublished: nothing, and the parent folders it made are gone again.
@@ -119,7 +120,8 @@ TEST(StagedFolder, ExistingFolderReplacesNamedFilesAndKeepsTheRest) {
         Stage(stage, {{"1.png", "new"}, {"2.png", "two"}});
         stage.Publish();
     }
-    EXPECT_EQ(Snapshot(dir), (std::map<std::string, std::string>{{"1.png", "new"}, {"2.png", "two"}, {"keep.txt", "mine"}}));
+    EXPECT_EQ(Snapshot(dir),
+              (std::map<std::string, std::string>{{"1.png", "new"}, {"2.png", "two"}, {"keep.txt", "mine"}}));
     fs::remove_all(dir);
 }
 

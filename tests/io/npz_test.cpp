@@ -1,5 +1,4 @@
 #include "io/npz.h"
-#include "io/file.h"
 
 #include <gtest/gtest.h>
 
@@ -13,6 +12,7 @@
 #include <vector>
 
 #include "io/error.h"
+#include "io/file.h"
 
 namespace gh::io {
 namespace {
@@ -511,8 +511,9 @@ TEST(NpzFixtures, SkipPolicyKeepsTheSupportedMembers) {
     }
     // Damage is never skipped.
     std::string bytes = ReadFileBytes(kFixtures + "object.npz");
-    EXPECT_THROW(ParseNpz(std::string_view(bytes).substr(0, bytes.size() / 2), "cut.npz", NpzUnsupported::kSkip),
-                 InputError);
+    EXPECT_THROW(
+        ParseNpz(std::string_view(bytes).substr(0, bytes.size() / 2), "cut.npz", NpzUnsupported::kSkip),
+        InputError);
 }
 
 TEST(NpzBad, TruncatedAtEveryCut) {
@@ -638,7 +639,9 @@ TEST(NpzBad, OverlappingMembersAreRejected) {
 
 TEST(NpzBad, MembersMustBeNpyAndUnique) {
     const std::string npy = SerializeNpy(Array::From<int32_t>({}, {1}));
-    EXPECT_EQ(InputErrorOf([&] { ParseNpz(MakeZip({{"readme.txt", "hi"}}, false), "r.npz"); }),
+    EXPECT_EQ(InputErrorOf([&] {
+                  ParseNpz(MakeZip({{"readme.txt", "hi"}}, false), "r.npz");
+              }),
               "r.npz: member 'readme.txt' is not an .npy array (an .npz holds only .npy files)");
     EXPECT_NE(InputErrorOf([&] {
                   ParseNpz(MakeZip({{"a.npy", npy}, {"a.npy", npy}}, false), "r.npz");
@@ -789,7 +792,9 @@ TEST(NpzAccess, RequireShapeMessage) {
     npz.Set("poses", Array::From<float>({3, 69}, std::vector<float>(3 * 69)));
     EXPECT_NO_THROW(npz.RequireShape("poses", {-1, 69}, "(N,69)"));
     EXPECT_NO_THROW(npz.RequireShape("poses", {3, 69}, "(3,69)"));
-    EXPECT_EQ(InputErrorOf([&] { npz.RequireShape("poses", {-1, 72}, "(N,72)"); }),
+    EXPECT_EQ(InputErrorOf([&] {
+                  npz.RequireShape("poses", {-1, 72}, "(N,72)");
+              }),
               "pose.npz: key 'poses' has shape (3,69), expected (N,72)");
     EXPECT_EQ(InputErrorOf([&] { npz.RequireShape("poses", {-1}, "(N,)"); }),
               "pose.npz: key 'poses' has shape (3,69), expected (N,)");

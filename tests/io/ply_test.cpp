@@ -648,12 +648,14 @@ TEST(PlyWriter, RejectsWhatCannotBeWritten) {
     raw.data.assign(300 * 4, 0);
     raw.list_offsets = {0, 300};
     lists.AddElement("face", 1).AddRaw(raw);
-    for (PlyFormat format : {PlyFormat::kAscii, PlyFormat::kBinaryLittleEndian, PlyFormat::kBinaryBigEndian}) {
+    for (PlyFormat format :
+         {PlyFormat::kAscii, PlyFormat::kBinaryLittleEndian, PlyFormat::kBinaryBigEndian}) {
         try {
             SerializePly(lists, format);
             ADD_FAILURE() << "300-item list written with a uchar count";
         } catch (const Error& e) {
-            EXPECT_NE(std::string(e.what()).find("row 0: list length 300 does not fit in uchar"), std::string::npos)
+            EXPECT_NE(std::string(e.what()).find("row 0: list length 300 does not fit in uchar"),
+                      std::string::npos)
                 << e.what();
         }
     }

@@ -44,7 +44,10 @@ TEST(Utf8, ReturnsTheReplacementCount) {
     EXPECT_EQ(out, (std::u32string{U'c', U'a', U'f', 0xE9}));
     // A literal U+FFFD in valid input is not a replacement.
     EXPECT_EQ(DecodeUtf8("\xEF\xBF\xBD", out), 0u);
-    EXPECT_EQ(DecodeUtf8("a\xC0\xAF" "b\xE4\xB8", out), 3u);
+    EXPECT_EQ(DecodeUtf8("a\xC0\xAF"
+                         "b\xE4\xB8",
+                         out),
+              3u);
     EXPECT_EQ(out.size(), 5u);
 }
 

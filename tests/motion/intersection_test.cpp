@@ -1,13 +1,11 @@
 // Generated poses are free of gross self-intersection, checked on the posed body mesh with Embree: no hand
 // inside the torso, no knee through the other leg. A point is inside a part's sub-mesh when most rays from it
-// leave through the back of that part's faces and almost none meet a front face first (the sub-meshes are open
-// where parts meet, so a few rays escape).
+// leave through the back of that part's faces and almost none meet a front face first (the sub-meshes are
+// open where parts meet, so a few rays escape).
+#include <embree3/rtcore.h>
 #include <gtest/gtest.h>
 
-#include <embree3/rtcore.h>
-
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -24,8 +22,8 @@ using testing::ToBodyPose;
 
 class PartScene {
   public:
-    PartScene(RTCDevice device, const body::RowMatrixX3d& v, const body::RowMatrixX3i& f, const std::vector<uint8_t>& labels,
-              int part)
+    PartScene(RTCDevice device, const body::RowMatrixX3d& v, const body::RowMatrixX3i& f,
+              const std::vector<uint8_t>& labels, int part)
         : v_(v) {
         for (int i = 0; i < f.rows(); ++i) {
             int votes = 0;
@@ -34,12 +32,12 @@ class PartScene {
         }
         scene_ = rtcNewScene(device);
         RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-        auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                               3 * sizeof(float), v.rows()));
+        auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
+            g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), v.rows()));
         for (int i = 0; i < v.rows(); ++i)
             for (int c = 0; c < 3; ++c) vb[3 * i + c] = static_cast<float>(v(i, c));
-        auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                  3 * sizeof(unsigned), faces_.size()));
+        auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+            g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), faces_.size()));
         for (size_t i = 0; i < faces_.size(); ++i)
             for (int c = 0; c < 3; ++c) ib[3 * i + c] = static_cast<unsigned>(faces_[i][c]);
         rtcCommitGeometry(g);
@@ -148,12 +146,13 @@ TEST(Intersection, GeneratedPosesHaveNoHandInTheTorsoAndNoKneeThroughTheOtherLeg
         const std::string what = s.text.empty() ? inv.primitives[s.actions[0]].id : s.text;
         std::string ids;
         for (int a : s.actions) ids += inv.primitives[a].id + " ";
-        if (getenv("GH_DEBUG_ISECT") && (c.hand_in_torso > 0.01 || c.knee_in_leg > 0.01)) std::printf("%.3f %.3f %s\n", c.hand_in_torso, c.knee_in_leg, (ids + "| " + s.text).c_str());
+        if (getenv("GH_DEBUG_ISECT") && (c.hand_in_torso > 0.01 || c.knee_in_leg > 0.01))
+            std::printf("%.3f %.3f %s\n", c.hand_in_torso, c.knee_in_leg, (ids + "| " + s.text).c_str());
         if (c.hand_in_torso > worst_hand) worst_hand = c.hand_in_torso, worst_hand_text = ids + "| " + s.text;
         if (c.knee_in_leg > worst_knee) worst_knee = c.knee_in_leg, worst_knee_text = ids + "| " + s.text;
     }
-    std::printf("worst hand-in-torso fraction %.3f (%s)\nworst knee-in-other-leg fraction %.3f (%s)\n", worst_hand,
-                worst_hand_text.c_str(), worst_knee, worst_knee_text.c_str());
+    std::printf("worst hand-in-torso fraction %.3f (%s)\nworst knee-in-other-leg fraction %.3f (%s)\n",
+                worst_hand, worst_hand_text.c_str(), worst_knee, worst_knee_text.c_str());
     EXPECT_LT(worst_hand, 0.10) << worst_hand_text;
     EXPECT_LT(worst_knee, 0.10) << worst_knee_text;
     rtcReleaseDevice(device);

@@ -1,11 +1,12 @@
 // The action inventory file and its C++ API (the parser's vocabulary): expansion of sides and mirrors, every
 // part's rest, the couplings' triggers, and errors that name the file and the JSON path.
+#include "motion/inventory.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
 
 #include "io/error.h"
-#include "motion/inventory.h"
 #include "motion/pose.h"
 #include "pose_checks.h"
 
@@ -57,19 +58,21 @@ TEST(Inventory, EveryPartHasARestAndEveryPrimitiveItsPhrasings) {
         EXPECT_FALSE(pr.predicate.empty()) << pr.id;
     }
     // The issue's list of primitives, all present for both sides.
-    for (const char* id : {"head.look_up", "head.look_down", "head.look_left", "head.look_right", "head.tilt_left",
-                           "head.nod", "torso.bend_forward", "torso.lean_back", "torso.lean_left", "torso.twist_right"})
+    for (const char* id :
+         {"head.look_up", "head.look_down", "head.look_left", "head.look_right", "head.tilt_left", "head.nod",
+          "torso.bend_forward", "torso.lean_back", "torso.lean_left", "torso.twist_right"})
         EXPECT_GE(inv.FindPrimitive(id), 0) << id;
     for (const char* side : {"left", "right"}) {
-        for (const char* a : {"raise_up", "raise_forward", "stretch_side", "bend_elbow", "hand_on_hip", "across_chest",
-                              "punch", "wave", "reach_down", "point", "hang_relaxed"})
+        for (const char* a : {"raise_up", "raise_forward", "stretch_side", "bend_elbow", "hand_on_hip",
+                              "across_chest", "punch", "wave", "reach_down", "point", "hang_relaxed"})
             EXPECT_GE(inv.FindPrimitive(std::string(side) + "_arm." + a), 0) << side << a;
-        for (const char* a : {"kick_forward", "kick_side", "kick_back", "lift_knee", "step_forward", "step_back",
-                              "kneel", "squat", "stand_on_other"})
+        for (const char* a : {"kick_forward", "kick_side", "kick_back", "lift_knee", "step_forward",
+                              "step_back", "kneel", "squat", "stand_on_other"})
             EXPECT_GE(inv.FindPrimitive(std::string(side) + "_leg." + a), 0) << side << a;
     }
-    for (const char* id : {"both_arms.spread_arms", "body.walk_forward_left", "body.walk_swing_arms_right",
-                           "body.squat_arms_forward", "body.bend_over_spread_arms", "body.crouch", "body.jump"})
+    for (const char* id :
+         {"both_arms.spread_arms", "body.walk_forward_left", "body.walk_swing_arms_right",
+          "body.squat_arms_forward", "body.bend_over_spread_arms", "body.crouch", "body.jump"})
         EXPECT_GE(inv.FindComposition(id), 0) << id;
 }
 
@@ -98,7 +101,8 @@ TEST(Inventory, CouplingsOfARightTriggerAreMirrored) {
 }
 
 TEST(Inventory, ErrorsNameTheFileAndThePath) {
-    const std::string base = R"({"format": "gh-actions 1", "joint_limits": {}, "verbs": {"raise": ["raises", "raising", "raised"]},
+    const std::string base =
+        R"({"format": "gh-actions 1", "joint_limits": {}, "verbs": {"raise": ["raises", "raising", "raised"]},
       "primitives": [{"id": "raise_up", "part": "arm", "mirror": true, "joints": {"left_knee": {"mean": [0,0,0], "spread": [0,0,0]}},
                       "phrasings": ["raise the arm"], "heldout_phrasings": []}]})";
     try {
@@ -121,9 +125,9 @@ TEST(Pose, MirrorSwapsSidesAndNegatesYZ) {
     Pose72 p{}, m{}, mm{};
     for (int i = 0; i < 72; ++i) p[i] = 0.01 * (i + 1);
     MirrorPose(p.data(), m.data());
-    EXPECT_EQ(m[3 * 16 + 0], p[3 * 17 + 0]);   // left_shoulder x ← right_shoulder x
+    EXPECT_EQ(m[3 * 16 + 0], p[3 * 17 + 0]);  // left_shoulder x ← right_shoulder x
     EXPECT_EQ(m[3 * 16 + 1], -p[3 * 17 + 1]);
-    EXPECT_EQ(m[3 * 0 + 2], -p[3 * 0 + 2]);    // global orient mirrored in place
+    EXPECT_EQ(m[3 * 0 + 2], -p[3 * 0 + 2]);  // global orient mirrored in place
     MirrorPose(m.data(), mm.data());
     EXPECT_EQ(mm, p);
     // Euler (a, b, c) mirrors to (a, -b, -c): the same as mirroring the axis-angle.

@@ -1,5 +1,7 @@
 // Caption preprocessing, keyframe selection and the AMASS reader on a fixture written here (the dataset
 // layouts end to end are in tests/cli/motiongen_cli_test.py).
+#include "motion/readers.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,23 +9,25 @@
 
 #include "io/error.h"
 #include "io/npz.h"
-#include "motion/readers.h"
 
 namespace gh::motion {
 namespace {
 
 TEST(Preprocess, RemovesTemporalMarkersAndUnifiesTheSubject) {
-    EXPECT_EQ(PreprocessCaption("A man walks forward, then turns around."), "a person walks forward, turns around");
+    EXPECT_EQ(PreprocessCaption("A man walks forward, then turns around."),
+              "a person walks forward, turns around");
     EXPECT_EQ(PreprocessCaption("first the person raises the left arm and then waves"),
               "a person raises the left arm and waves");
-    EXPECT_EQ(PreprocessCaption("Someone starts to jump. After that he sits down"), "a person jumps. the person sits down");
-    EXPECT_EQ(PreprocessCaption("she finally puts her hands on her hips"), "a person puts the hands on the hips");
+    EXPECT_EQ(PreprocessCaption("Someone starts to jump. After that he sits down"),
+              "a person jumps. the person sits down");
+    EXPECT_EQ(PreprocessCaption("she finally puts her hands on her hips"),
+              "a person puts the hands on the hips");
     EXPECT_EQ(PreprocessCaption("kicks with the right leg"), "kicks with the right leg");
 }
 
 TEST(Keyframes, PeaksAreTheExtremesOfTheCycleAndIntervalsAreRegular) {
-    // Joint 1 swings in triangles peaking at frames 10 (+3), 30 (−5), 50 (+4), 70 (−2); the mean is zero, so the
-    // displacement peaks there, largest first: 30, 50, 10 (returned in frame order).
+    // Joint 1 swings in triangles peaking at frames 10 (+3), 30 (−5), 50 (+4), 70 (−2); the mean is zero, so
+    // the displacement peaks there, largest first: 30, 50, 10 (returned in frame order).
     std::vector<std::array<float, 72>> poses(80);
     const float peak[4] = {3, -5, 4, -2};
     for (int f = 0; f < 80; ++f) {
@@ -60,7 +64,7 @@ TEST(Amass, SmplHToSmplInTheYUpWorld) {
     for (int k = 3; k < 66; ++k) EXPECT_FLOAT_EQ(s.poses[1][k], static_cast<float>(0.001 * k));
     for (int k = 66; k < 72; ++k) EXPECT_EQ(s.poses[1][k], 0.f);  // SMPL hand joints zero
     EXPECT_FLOAT_EQ(s.trans[0].x(), 1);
-    EXPECT_FLOAT_EQ(s.trans[0].y(), 3);   // Z up → Y up
+    EXPECT_FLOAT_EQ(s.trans[0].y(), 3);  // Z up → Y up
     EXPECT_FLOAT_EQ(s.trans[0].z(), -2);
     EXPECT_FLOAT_EQ(s.betas[9], 0.5f);
     io::Npz bad;

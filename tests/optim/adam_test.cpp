@@ -35,7 +35,8 @@ TEST(Adam, MatchesTheTextbookUpdateOverManySteps) {
     for (int i = 0; i < 6; ++i) ref[i] = x[i] = static_cast<float>(normal(rng));
     for (int t = 1; t <= 200; ++t) {
         std::vector<float> g(6);
-        for (int i = 0; i < 6; ++i) g[i] = static_cast<float>(2 * x[i] + 0.1 * normal(rng));  // ∇ of x² + noise
+        for (int i = 0; i < 6; ++i)
+            g[i] = static_cast<float>(2 * x[i] + 0.1 * normal(rng));  // ∇ of x² + noise
         for (int i = 0; i < 6; ++i) {
             m[i] = b1 * m[i] + (1 - b1) * g[i];
             v[i] = b2 * v[i] + (1 - b2) * double(g[i]) * g[i];

@@ -10,7 +10,8 @@ namespace gh::optim {
 namespace {
 
 TEST(Schedule, LinearHoldsThenInterpolatesThenHolds) {
-    const Schedule s = Schedule::Linear(500, 0.98, 0.5, 1000);  // threestudio's max_step [500, 0.98, 0.5, 1000]
+    const Schedule s =
+        Schedule::Linear(500, 0.98, 0.5, 1000);  // threestudio's max_step [500, 0.98, 0.5, 1000]
     EXPECT_DOUBLE_EQ(s.At(0), 0.98);
     EXPECT_DOUBLE_EQ(s.At(500), 0.98);
     EXPECT_DOUBLE_EQ(s.At(750), 0.74);
@@ -31,8 +32,8 @@ TEST(Schedule, ParsesAndRejects) {
     EXPECT_EQ(l.kind, Schedule::Kind::kLinear);
     EXPECT_DOUBLE_EQ(l.At(5), 0.5);
     EXPECT_EQ(Schedule::Parse("sqrt:0:1:0:10", "x").kind, Schedule::Kind::kSqrt);
-    for (const char* bad : {"", "abc", "linear:0:1:0", "linear:10:1:0:5", "cubic:0:1:0:10", "linear:0.5:1:0:10",
-                            "nan", "1e999"}) {
+    for (const char* bad : {"", "abc", "linear:0:1:0", "linear:10:1:0:5", "cubic:0:1:0:10",
+                            "linear:0.5:1:0:10", "nan", "1e999"}) {
         EXPECT_THROW(Schedule::Parse(bad, "--t-max"), UsageError) << bad;
     }
 }

@@ -1,6 +1,7 @@
 // The meaning backend: the hand-written free-form prompts (tests/parse/freeform_prompts.json, set A, and
-// freeform_prompts_b.json, set B; neither shares a sentence with data/motion/actions.json) scored for the set of moving parts, the
-// explicit-rest and side rules, the LLM inventory check, and the threshold sweep on the train phrasings.
+// freeform_prompts_b.json, set B; neither shares a sentence with data/motion/actions.json) scored for the set
+// of moving parts, the explicit-rest and side rules, the LLM inventory check, and the threshold sweep on the
+// train phrasings.
 #include "parse/meaning_parser.h"
 
 #include <gtest/gtest.h>
@@ -98,7 +99,8 @@ TEST(MeaningParser, FreeFormPromptsSetA) {
 // Set B: written before those changes and measured once after them; never tuned on. The goal is 95%.
 TEST(MeaningParser, FreeFormPromptsSetB) {
     if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
-    EXPECT_GE(FreeFormAccuracy("freeform_prompts_b.json"), 0.78);  // measured 81.7% (the commit before: 68.3%)
+    EXPECT_GE(FreeFormAccuracy("freeform_prompts_b.json"),
+              0.78);  // measured 81.7% (the commit before: 68.3%)
 }
 
 TEST(MeaningParser, ExplicitRestsSidesAndNegation) {

@@ -146,8 +146,8 @@ TEST(Densify, ClonesSplitsPrunesAndKeepsEveryGaussianBound) {
     EXPECT_EQ(c.extras.Column<int32_t>("tag"), (std::vector<int32_t>{10, 12, 10, 13, 11, 11}));
     for (int64_t i = 0; i < c.size(); ++i) {
         const Eigen::Vector3d p(c.means[3 * i], c.means[3 * i + 1], c.means[3 * i + 2]);
-        const Eigen::Vector3d q = BoundPosition(surface, c.binding.face[i], c.binding.b0[i], c.binding.b1[i],
-                                                c.binding.offset[i]);
+        const Eigen::Vector3d q =
+            BoundPosition(surface, c.binding.face[i], c.binding.b0[i], c.binding.b1[i], c.binding.offset[i]);
         EXPECT_LT((p - q).norm(), 1e-5) << "Gaussian " << i << " is not where its binding puts it";
     }
     EXPECT_NEAR(std::exp(c.log_scales[3 * 4]), 0.05 / 1.6, 1e-6);  // halves shrink by 1.6
@@ -169,7 +169,9 @@ io::GaussianCloud Slab(uint64_t seed, bool random_colours) {
     c.Resize(60, 0);
     std::mt19937_64 geo(99);  // the same geometry for every seed
     for (int i = 0; i < 60; ++i) {
-        for (int k = 0; k < 3; ++k) c.means[3 * i + k] = static_cast<float>(std::uniform_real_distribution<double>(-0.5, 0.5)(geo) * (k == 2 ? 0.2 : 1));
+        for (int k = 0; k < 3; ++k)
+            c.means[3 * i + k] = static_cast<float>(std::uniform_real_distribution<double>(-0.5, 0.5)(geo) *
+                                                    (k == 2 ? 0.2 : 1));
         for (int k = 0; k < 3; ++k) c.log_scales[3 * i + k] = std::log(0.12f);
         c.opacities[i] = 1.5f;
         const double base[] = {0.2 + 0.6 * (i % 3 == 0), 0.3 + 0.4 * (i % 2), 0.8 - 0.5 * (i % 5 == 0)};

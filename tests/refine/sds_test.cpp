@@ -1,14 +1,13 @@
 // The SDS arithmetic (noise schedule, weights, CFG and NFSD combination, seeded noise) and the analytic
 // Gaussian-mixture prior against an independent evaluation of its closed form.
-#include "refine/analytic_guidance.h"
-#include "refine/guidance.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numeric>
 
 #include "io/error.h"
+#include "refine/analytic_guidance.h"
+#include "refine/guidance.h"
 
 namespace gh::refine {
 namespace {
@@ -66,7 +65,7 @@ TEST(CombineSds, SdsAndNfsdFollowTheirFormulas) {
     o.grad_clip = 0.1;
     const float bad[] = {NAN, 1e30f};
     CombineSds(o, 500, ab, 2, bad, eu, en, noise, 1.0, g);
-    EXPECT_EQ(g[0], 0.0f);  // NaN-cleaned
+    EXPECT_EQ(g[0], 0.0f);        // NaN-cleaned
     EXPECT_FLOAT_EQ(g[1], 0.1f);  // clipped
 }
 
@@ -154,7 +153,8 @@ TEST(AnalyticGuidance, MatchesTheClosedFormScore) {
 }
 
 TEST(AnalyticGuidance, SdsPullsTowardTheConditionalMode) {
-    // The expected gradient at x is ∝ (x − μ₀) for one narrow mode: ε̂ − ε = √ᾱ√(1−ᾱ)/s² (x' − μ') + small noise.
+    // The expected gradient at x is ∝ (x − μ₀) for one narrow mode: ε̂ − ε = √ᾱ√(1−ᾱ)/s² (x' − μ') + small
+    // noise.
     AnalyticOptions a;
     a.references = {TwoGaussians(0.9f, 0.2f, 0.1f)};
     a.grey_mode = false;

@@ -123,7 +123,8 @@ TEST(RasterizeTest, TwoGaussiansCompositeFrontToBack) {
 }
 
 TEST(RasterizeTest, EarlyStopExcludesTheGaussianThatCrossesTheThreshold) {
-    // Five stacked Gaussians of α = 0.95: T = 0.05, 0.0025, 1.25e-4, then 6.25e-6 < 1e-4 stops (4th excluded).
+    // Five stacked Gaussians of α = 0.95: T = 0.05, 0.0025, 1.25e-4, then 6.25e-6 < 1e-4 stops (4th
+    // excluded).
     const Camera cam = AxisCamera(17, 17, 100, 8.5, 8.5);
     FloatScene s;
     const Eigen::Vector3d colors[5] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}, {0, 1, 1}};
@@ -157,8 +158,8 @@ TEST(RasterizeTest, AntialiasedCompensation) {
     const RenderOutput out = Render(s.view(), cam, opt);
     const double s2 = std::pow(200 * 0.01 / 4, 2);
     EXPECT_NEAR(out.alpha[Pixel(out, 32, 32)], 0.8 * s2 / (s2 + 0.3), 1e-6);
-    // A point-like Gaussian: ρ floors at 0.005; with o ≈ 1 it stays visible at α = 0.005, with o = 0.5 it drops
-    // below 1/255 and is culled.
+    // A point-like Gaussian: ρ floors at 0.005; with o ≈ 1 it stays visible at α = 0.005, with o = 0.5 it
+    // drops below 1/255 and is culled.
     FloatScene tiny;
     AddGaussian(&tiny, {0, 0, 4}, 1e-7, 0.99999, {1, 1, 1});
     const RenderOutput t1 = Render(tiny.view(), cam, opt);
@@ -299,13 +300,11 @@ TEST_P(MatchesReference, TiledFloatMatchesDenseDouble) {
     (void)ref;
 }
 
-INSTANTIATE_TEST_SUITE_P(RandomScenes, MatchesReference,
-                         ::testing::Values(ReferenceCase{37, 29, 0, 40, false, 1},
-                                           ReferenceCase{77, 45, 1, 80, false, 2},
-                                           ReferenceCase{50, 61, 2, 60, true, 3},
-                                           ReferenceCase{64, 48, 3, 90, false, 4},
-                                           ReferenceCase{33, 17, 3, 30, true, 5},
-                                           ReferenceCase{100, 70, 2, 150, false, 6}));
+INSTANTIATE_TEST_SUITE_P(
+    RandomScenes, MatchesReference,
+    ::testing::Values(ReferenceCase{37, 29, 0, 40, false, 1}, ReferenceCase{77, 45, 1, 80, false, 2},
+                      ReferenceCase{50, 61, 2, 60, true, 3}, ReferenceCase{64, 48, 3, 90, false, 4},
+                      ReferenceCase{33, 17, 3, 30, true, 5}, ReferenceCase{100, 70, 2, 150, false, 6}));
 
 TEST(RasterizeTest, ShDegreeOptionLimitsEvaluation) {
     const Camera cam = testing::MakeCamera(40, 30, 1.1, 9);
@@ -341,7 +340,8 @@ TEST(RasterizeTest, DeterministicForAnyThreadCount) {
     for (int threads : {0, 1, 2, 0}) {
         std::unique_ptr<tbb::global_control> limit;
         if (threads > 0) {
-            limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
+            limit =
+                std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
         }
         for (int rep = 0; rep < 2; ++rep) {
             grads = {};
@@ -411,7 +411,8 @@ TEST(RasterizeTest, ViewBatchMatchesSingleViews) {
     for (int threads : {1, 2, 0}) {
         std::unique_ptr<tbb::global_control> limit;
         if (threads > 0) {
-            limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
+            limit =
+                std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
         }
         ViewBatch batch;
         RenderViews(s.view(), cams, opt, &batch);

@@ -1,4 +1,5 @@
-// SH basis against the associated-Legendre definition, orthonormality, and the VJP against finite differences.
+// SH basis against the associated-Legendre definition, orthonormality, and the VJP against finite
+// differences.
 #include "splat/sh.h"
 
 #include <gtest/gtest.h>
@@ -35,14 +36,14 @@ TEST(ShTest, ExplicitLowOrderValues) {
     double basis[16];
     ShBasis<double>(3, d, basis);
     EXPECT_DOUBLE_EQ(basis[0], 0.28209479177387814);
-    EXPECT_DOUBLE_EQ(basis[2], 0.4886025119029199);                    // C1 z
-    EXPECT_DOUBLE_EQ(basis[6], 2 * 0.31539156525252005);               // C2 (2z² − x² − y²)
-    EXPECT_DOUBLE_EQ(basis[12], 2 * 0.3731763325901154);               // C3 z (2z² − 3x² − 3y²)
+    EXPECT_DOUBLE_EQ(basis[2], 0.4886025119029199);       // C1 z
+    EXPECT_DOUBLE_EQ(basis[6], 2 * 0.31539156525252005);  // C2 (2z² − x² − y²)
+    EXPECT_DOUBLE_EQ(basis[12], 2 * 0.3731763325901154);  // C3 z (2z² − 3x² − 3y²)
     const double e[3] = {1, 0, 0};
     ShBasis<double>(3, e, basis);
-    EXPECT_DOUBLE_EQ(basis[3], -0.4886025119029199);                   // −C1 x
-    EXPECT_DOUBLE_EQ(basis[8], 0.5462742152960396);                    // C2 (x² − y²)
-    EXPECT_DOUBLE_EQ(basis[15], -0.5900435899266435);                  // C3 x (x² − 3y²)
+    EXPECT_DOUBLE_EQ(basis[3], -0.4886025119029199);   // −C1 x
+    EXPECT_DOUBLE_EQ(basis[8], 0.5462742152960396);    // C2 (x² − y²)
+    EXPECT_DOUBLE_EQ(basis[15], -0.5900435899266435);  // C3 x (x² − 3y²)
 }
 
 TEST(ShTest, OrthonormalOnTheSphere) {
@@ -50,7 +51,8 @@ TEST(ShTest, OrthonormalOnTheSphere) {
     const int n = 40000;
     double gram[16][16] = {};
     for (int i = 0; i < n; ++i) {
-        const double z = 1 - (2 * i + 1.0) / n, r = std::sqrt(1 - z * z), phi = i * M_PI * (3 - std::sqrt(5.0));
+        const double z = 1 - (2 * i + 1.0) / n, r = std::sqrt(1 - z * z),
+                     phi = i * M_PI * (3 - std::sqrt(5.0));
         const double d[3] = {r * std::cos(phi), r * std::sin(phi), z};
         double b[16];
         ShBasis<double>(3, d, b);

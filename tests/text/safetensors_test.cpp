@@ -45,12 +45,11 @@ TEST(SafeTensors, ReadsFloatDtypes) {
     data.append(reinterpret_cast<const char*>(bf16), 4);
     const int64_t i64 = 7;
     data.append(reinterpret_cast<const char*>(&i64), 8);
-    const std::string header =
-        R"({"__metadata__": {"format": "pt"},)"
-        R"( "w": {"dtype": "F32", "shape": [2, 2], "data_offsets": [0, 16]},)"
-        R"( "h": {"dtype": "F16", "shape": [3], "data_offsets": [16, 22]},)"
-        R"( "b": {"dtype": "BF16", "shape": [2], "data_offsets": [22, 26]},)"
-        R"( "i": {"dtype": "I64", "shape": [1], "data_offsets": [26, 34]}})";
+    const std::string header = R"({"__metadata__": {"format": "pt"},)"
+                               R"( "w": {"dtype": "F32", "shape": [2, 2], "data_offsets": [0, 16]},)"
+                               R"( "h": {"dtype": "F16", "shape": [3], "data_offsets": [16, 22]},)"
+                               R"( "b": {"dtype": "BF16", "shape": [2], "data_offsets": [22, 26]},)"
+                               R"( "i": {"dtype": "I64", "shape": [1], "data_offsets": [26, 34]}})";
     const SafeTensors st = SafeTensors::Parse(MakeFile(header, data), "m.safetensors");
     EXPECT_EQ(st.tensors().size(), 4u);
     EXPECT_EQ(st.metadata().at("format"), "pt");

@@ -1,11 +1,11 @@
 // motiongen_corpus_grid — the picture in docs/data.md: corpus samples posed as surface Gaussians (smpl2gs),
-// rendered from the front-left by gsrender's library call, captioned with their sentences and tiled with OpenCV.
+// rendered from the front-left by gsrender's library call, captioned with their sentences and tiled with
+// OpenCV.
 //   motiongen_corpus_grid CORPUS.npz OUT.jpg INDEX...
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <filesystem>
 #include <iostream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "body/smpl2gs.h"
@@ -30,8 +30,12 @@ int main(int argc, char** argv) {
         for (int a = 3; a < argc; ++a) {
             const int i = std::stoi(argv[a]);
             gh::io::Npz pose;
-            pose.Set("poses", gh::io::Array::From<float>({1, 72}, std::vector<float>(poses.begin() + 72 * i, poses.begin() + 72 * i + 72)));
-            pose.Set("betas", gh::io::Array::From<float>({1, 10}, std::vector<float>(betas.begin() + 10 * i, betas.begin() + 10 * i + 10)));
+            pose.Set("poses",
+                     gh::io::Array::From<float>(
+                         {1, 72}, std::vector<float>(poses.begin() + 72 * i, poses.begin() + 72 * i + 72)));
+            pose.Set("betas",
+                     gh::io::Array::From<float>(
+                         {1, 10}, std::vector<float>(betas.begin() + 10 * i, betas.begin() + 10 * i + 10)));
             gh::io::WriteNpz((tmp / "pose.npz").string(), pose);
             gh::body::Smpl2gsOptions s;
             s.pose_path = (tmp / "pose.npz").string();
@@ -59,7 +63,8 @@ int main(int argc, char** argv) {
             std::string line, word;
             int y = tile + 14;
             auto flush = [&] {
-                cv::putText(cell, line, {4, y}, cv::FONT_HERSHEY_SIMPLEX, 0.36, cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
+                cv::putText(cell, line, {4, y}, cv::FONT_HERSHEY_SIMPLEX, 0.36, cv::Scalar(30, 30, 30), 1,
+                            cv::LINE_AA);
                 y += 14;
                 line.clear();
             };
@@ -72,7 +77,8 @@ int main(int argc, char** argv) {
             if (!line.empty()) flush();
             tiles.push_back(cell);
         }
-        while (tiles.size() % cols) tiles.push_back(cv::Mat(tile + caption, tile, CV_8UC3, cv::Scalar(255, 255, 255)));
+        while (tiles.size() % cols)
+            tiles.push_back(cv::Mat(tile + caption, tile, CV_8UC3, cv::Scalar(255, 255, 255)));
         std::vector<cv::Mat> rows;
         for (size_t k = 0; k < tiles.size(); k += cols) {
             cv::Mat row;

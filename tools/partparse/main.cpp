@@ -31,8 +31,9 @@ int main(int argc, char** argv) {
         ->type_name("DIR");
     app.add_option("--lexicon", o.lexicon_path,
                    "Rule lexicon (default: $GH_PARTPARSE_LEXICON, else $GH_DATA_DIR/parse/lexicon.json)");
-    app.add_option("--parser", o.parser,
-                   "Offline backend: meaning (rules + MiniLM match against data/motion/actions.json) or rules")
+    app.add_option(
+           "--parser", o.parser,
+           "Offline backend: meaning (rules + MiniLM match against data/motion/actions.json) or rules")
         ->check(CLI::IsMember({"meaning", "rules"}))
         ->capture_default_str();
     app.add_option("--actions", o.actions_path,

@@ -10,24 +10,26 @@ namespace {
 Eigen::Vector3f ParseRgb(const std::string& s) {
     float r, g, b;
     char tail;
-    if (std::sscanf(s.c_str(), "%f,%f,%f%c", &r, &g, &b, &tail) != 3) throw gh::UsageError("--bg: expected R,G,B");
+    if (std::sscanf(s.c_str(), "%f,%f,%f%c", &r, &g, &b, &tail) != 3)
+        throw gh::UsageError("--bg: expected R,G,B");
     return {r, g, b};
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    gh::cli::Tool tool("sdsrefine",
-                       "Refine a Gaussian PLY from multi-view renders of the CPU splat kernels under a guidance:\n"
-                       "  analytic     score distillation (SDS/NFSD) against an exact Gaussian-mixture prior whose\n"
-                       "               modes are --reference PLYs: proves the SDS path without diffusion weights\n"
-                       "  photometric  L1 + D-SSIM to --targets DIR (cameras.json + images, as gsrender writes)\n"
-                       "  palette      colour words of the prompt (\"a red shirt, blue jeans\", \"Spiderman\") as\n"
-                       "               per-part target colours; a deterministic colouring, NOT a diffusion prior\n"
-                       "  remote       a diffusion model on a model server (not in this build yet)\n"
-                       "With --free-positions, means/scales/rotations are optimised too, with FocalGaussian's\n"
-                       "focal depth loss and densify/prune (new Gaussians stay bound to the body).",
-                       /*stochastic=*/true);
+    gh::cli::Tool tool(
+        "sdsrefine",
+        "Refine a Gaussian PLY from multi-view renders of the CPU splat kernels under a guidance:\n"
+        "  analytic     score distillation (SDS/NFSD) against an exact Gaussian-mixture prior whose\n"
+        "               modes are --reference PLYs: proves the SDS path without diffusion weights\n"
+        "  photometric  L1 + D-SSIM to --targets DIR (cameras.json + images, as gsrender writes)\n"
+        "  palette      colour words of the prompt (\"a red shirt, blue jeans\", \"Spiderman\") as\n"
+        "               per-part target colours; a deterministic colouring, NOT a diffusion prior\n"
+        "  remote       a diffusion model on a model server (not in this build yet)\n"
+        "With --free-positions, means/scales/rotations are optimised too, with FocalGaussian's\n"
+        "focal depth loss and densify/prune (new Gaussians stay bound to the body).",
+        /*stochastic=*/true);
     CLI::App& app = tool.app();
     gh::refine::SdsrefineOptions o;
     std::string guide = "palette", cameras = "hybrid", mode = "sds", weighting = "sds", bg, t_min = "0.02",
@@ -35,13 +37,18 @@ int main(int argc, char** argv) {
     bool no_suffix = false, no_focal = false, depth_on = false, depth_off = false, densify_on = false,
          densify_off = false;
     auto& c = o.cameras;
-    app.add_option("input", o.input, "Gaussian PLY (smpl2gs output), or -")->required()->type_name("IN.ply|-");
-    app.add_option("-o,--output", o.output, "Refined PLY (every input property and comment kept), or -")->required();
+    app.add_option("input", o.input, "Gaussian PLY (smpl2gs output), or -")
+        ->required()
+        ->type_name("IN.ply|-");
+    app.add_option("-o,--output", o.output, "Refined PLY (every input property and comment kept), or -")
+        ->required();
     app.add_option("--prompt", o.prompt, "The text being refined (the subject <T> of every view's prompt)");
-    app.add_option("--parts", o.parts_path, "parts.npz (partparse): its appearance text (else text) is the subject");
+    app.add_option("--parts", o.parts_path,
+                   "parts.npz (partparse): its appearance text (else text) is the subject");
     app.add_option("--guide", guide, "analytic | photometric | palette | remote")->capture_default_str();
     app.add_option("--reference", o.references, "analytic: mode PLYs (the first is the prompt's mode)");
-    app.add_option("--sigma", o.sigma, "analytic: mixture component std (in 2x−1 units)")->capture_default_str();
+    app.add_option("--sigma", o.sigma, "analytic: mixture component std (in 2x−1 units)")
+        ->capture_default_str();
     app.add_option("--targets", o.targets_dir, "photometric: folder with cameras.json and its images");
     app.add_option("--ssim-weight", o.ssim_weight, "photometric: λ of D-SSIM")->capture_default_str();
     app.add_option("--palette", o.palette_path, "palette: colour table (default data/refine/palette.json)");
@@ -55,18 +62,22 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--distance-min", c.distance_min, "Random cameras: distance range")->capture_default_str();
     app.add_option("--distance-max", c.distance_max, "")->capture_default_str();
-    app.add_option("--fov-min", c.fov_min, "Random cameras: vertical FOV range, degrees")->capture_default_str();
+    app.add_option("--fov-min", c.fov_min, "Random cameras: vertical FOV range, degrees")
+        ->capture_default_str();
     app.add_option("--fov-max", c.fov_max, "")->capture_default_str();
-    app.add_option("--elevation-min", c.elevation_min, "Random cameras: elevation range")->capture_default_str();
+    app.add_option("--elevation-min", c.elevation_min, "Random cameras: elevation range")
+        ->capture_default_str();
     app.add_option("--elevation-max", c.elevation_max, "")->capture_default_str();
     app.add_option("--bg", bg, "Background R,G,B in [0,1] (default 1,1,1; photometric: 0,0,0 as gsrender)");
     app.add_option("--guidance-scale", o.sds.guidance_scale, "CFG scale s (NFSD: τ)")->capture_default_str();
     app.add_option("--mode", mode, "sds | nfsd")->capture_default_str();
     app.add_option("--weighting", weighting, "w(t): sds (1−ᾱ) | uniform | fantasia3d")->capture_default_str();
-    app.add_option("--grad-clip", o.sds.grad_clip, "Clip of the image gradient (0 = off)")->capture_default_str();
+    app.add_option("--grad-clip", o.sds.grad_clip, "Clip of the image gradient (0 = off)")
+        ->capture_default_str();
     app.add_option("--t-min", t_min, "Smallest timestep fraction: VALUE or linear:S0:A:B:S1 / sqrt:…")
         ->capture_default_str();
-    app.add_option("--t-max", t_max, "Largest timestep fraction (e.g. linear:500:0.98:0.5:1000)")->capture_default_str();
+    app.add_option("--t-max", t_max, "Largest timestep fraction (e.g. linear:500:0.98:0.5:1000)")
+        ->capture_default_str();
     app.add_option("--negative-prompt", o.negative_prompt, "One negative prompt for every view");
     app.add_flag("--no-view-suffix", no_suffix, "No \", front view\" suffixes");
     app.add_flag("--no-focal-prefix", no_focal, "No \"Face ++ of …\" prefixes on local cameras");
@@ -78,13 +89,16 @@ int main(int argc, char** argv) {
     app.add_flag("--focal-depth", depth_on, "Use the focal depth loss (default: with --free-positions)");
     app.add_flag("--no-focal-depth", depth_off, "Do not use the focal depth loss");
     app.add_option("--depth-weight", o.depth_weight, "λ1 of the focal depth loss")->capture_default_str();
-    app.add_option("--mesh", o.mesh_path, "Posed mesh (smpl2gs --mesh-out; default: rebuilt from IN's header)");
+    app.add_option("--mesh", o.mesh_path,
+                   "Posed mesh (smpl2gs --mesh-out; default: rebuilt from IN's header)");
     app.add_option("--body", o.body_path, "Body model for the rebuild (default as smpl2gs)");
     app.add_flag("--densify", densify_on, "Densify and prune (default: with --free-positions)");
     app.add_flag("--no-densify", densify_off, "Never densify or prune");
-    app.add_option("--snapshot-every", o.snapshot_every, "Every K iterations: a turntable PNG strip and a checkpoint");
+    app.add_option("--snapshot-every", o.snapshot_every,
+                   "Every K iterations: a turntable PNG strip and a checkpoint");
     app.add_option("--snapshot-dir", o.snapshot_dir, "Where snapshots go (default OUT_snapshots/)");
-    app.add_option("--resume", o.resume, "Continue from a checkpoint PLY written by --snapshot-every or SIGINT");
+    app.add_option("--resume", o.resume,
+                   "Continue from a checkpoint PLY written by --snapshot-every or SIGINT");
 
     return tool.Run(argc, argv, [&] {
         namespace r = gh::refine;
