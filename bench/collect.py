@@ -37,6 +37,16 @@ for _d in (512, 2048):
     NAMES[f"BM_FidDistance/{_d}"] = ("fid_distance", {"dim": _d})
 
 
+# BM_SdsrefineIteration/<gaussians>/<free positions> (manual time: render + backward + Adam per iteration, 8 views
+# at 512²) → sdsrefine_iteration; BM_SdsrefineFocalDepth → sdsrefine_focal_depth (the loss's share per iteration).
+for _g in (6890, 100000):
+    for _free in (0, 1):
+        NAMES[f"BM_SdsrefineIteration/{_g}/{_free}/iterations:3/manual_time"] = (
+            "sdsrefine_iteration", {"views": 8, "width": 512, "height": 512, "free_positions": _free})
+NAMES["BM_SdsrefineFocalDepth/iterations:3/manual_time"] = ("sdsrefine_focal_depth", {"views": 8, "width": 512,
+                                                                                       "height": 512})
+
+
 def cpu_name():
     try:
         for line in open("/proc/cpuinfo"):

@@ -7,7 +7,7 @@ BUILD=${1:-build}
 OUT="$BUILD/bench"
 mkdir -p "$OUT"
 export GH_DATA_DIR=${GH_DATA_DIR:-$(cd "$(dirname "$0")/.." && pwd)/data}
-benches=(smpl2gs_bench splat_bench minilm_bench fid_bench)
+benches=(smpl2gs_bench splat_bench minilm_bench fid_bench sdsrefine_bench)
 benches+=(motiongen_corpus_bench)
 for b in "${benches[@]}"; do
   "$BUILD/bench/$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=false \
