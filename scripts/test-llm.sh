@@ -95,14 +95,19 @@ a person raises both arms
 a knight holding an axe in the right hand walks forward
 TXT
 fail=0
-# 256 tokens fit a valid answer (~150); a small model that rambles is cut off sooner and retried.
+# 256 tokens fit a valid answer (~150); a small model that rambles is cut off sooner and retried. These check
+# the protocol and the schema, so the answers' meaning is not checked against the action inventory
+# (--no-llm-check): a 270M model's wording is not what that check is for (tests/cli covers it with a fake
+# server). One more call keeps the check on, with the fallback, and reports which way it went.
 LLM_ARGS=(--llm "$URL" --model gemma --timeout 180 --retries 2 --max-tokens 256)
-"$PARTPARSE" "${LLM_ARGS[@]}" "Spiderman stands with arms open" -o "$WORK/one.npz" || fail=1
-"$PARTPARSE" "${LLM_ARGS[@]}" --text-file "$WORK/prompts.txt" -o "$WORK/many.json" || fail=1
+"$PARTPARSE" "${LLM_ARGS[@]}" --no-llm-check "Spiderman stands with arms open" -o "$WORK/one.npz" || fail=1
+"$PARTPARSE" "${LLM_ARGS[@]}" --no-llm-check --text-file "$WORK/prompts.txt" -o "$WORK/many.json" || fail=1
+"$PARTPARSE" "${LLM_ARGS[@]}" --llm-fallback "a person raises both arms" -o "$WORK/checked.json" \
+    2> "$WORK/checked.err" || fail=1
 # Fallback: a dead port with --llm-fallback still gives the rule parser's answer, with a warning.
 "$PARTPARSE" --llm "http://127.0.0.1:1" --model gemma --timeout 5 --llm-fallback "raise both arms" \
     -o "$WORK/fallback.json" 2> "$WORK/fallback.err" || fail=1
-grep -q "using the rule parser" "$WORK/fallback.err" || { log "no fallback warning"; fail=1; }
+grep -q "using the meaning parser" "$WORK/fallback.err" || { log "no fallback warning"; fail=1; }
 [[ $fail == 0 ]] || { log "partparse failed"; tail -20 "$WORK/server.log" >&2; exit 1; }
 
 "$VENV/bin/python" - "$WORK" <<'PY'
@@ -121,6 +126,10 @@ for r in m["records"]:
     assert all(0 < len(t) <= 200 for t in r["part_texts"]), r
     print("test-llm:", r["prompt"], "->", json.dumps(dict(zip(parts, r["part_texts"]))), file=sys.stderr)
 f = json.load(open(f"{w}/fallback.json"))
-assert f["parser"] == "rules" and f["part_texts"][1] == "raise the left arm", f
+assert f["parser"] == "meaning" and f["part_texts"][1] == "raise the left arm", f
+c = json.load(open(f"{w}/checked.json"))
+assert c["parser"] in ("llm", "meaning") and len(c["part_texts"]) == 6, c
+print("test-llm: inventory-checked answer:", "accepted" if c["parser"] == "llm" else "rejected, fell back",
+      file=sys.stderr)
 print("test-llm: 3 passed, 0 failed")
 PY
