@@ -59,6 +59,7 @@ std::string VersionString(const std::string& tool_name) { return tool_name + " "
 struct Progress::State {
     std::string label;
     std::string unit;
+    std::string detail;  // guarded by mutex
     int64_t total = 0;
     std::atomic<int64_t> done{0};
     bool tty = false;
@@ -80,16 +81,18 @@ struct Progress::State {
                       static_cast<int>(frac * 100), static_cast<long long>(d), static_cast<long long>(total),
                       rate, unit.c_str(), FormatDuration(elapsed).c_str(),
                       final_line ? "00:00" : FormatDuration(eta).c_str());
+        const std::string extra = detail.empty() ? "" : " | " + detail;
         std::lock_guard<std::mutex> lock(g_log_mutex);
         if (tty) {
             const int width = 28;
             int filled = static_cast<int>(frac * width);
             std::string bar(static_cast<size_t>(filled), '#');
             bar.append(static_cast<size_t>(width - filled), '.');
-            std::cerr << "\r" << g_tool << ": " << label << " [" << bar << "]" << tail
+            // \033[K clears what a longer previous line left behind.
+            std::cerr << "\r" << g_tool << ": " << label << " [" << bar << "]" << tail << extra << "\033[K"
                       << (final_line ? "\n" : "") << std::flush;
         } else {
-            std::cerr << g_tool << ": " << label << tail << "\n" << std::flush;
+            std::cerr << g_tool << ": " << label << tail << extra << "\n" << std::flush;
         }
         last_print = now;
     }
@@ -112,6 +115,11 @@ void Progress::Advance(int64_t n) {
     const auto every = state_->tty ? std::chrono::milliseconds(100) : std::chrono::milliseconds(5000);
     std::unique_lock<std::mutex> lock(state_->mutex, std::try_to_lock);
     if (lock.owns_lock() && now - state_->last_print >= every) state_->Print(false);
+}
+
+void Progress::SetDetail(std::string detail) {
+    std::lock_guard<std::mutex> lock(state_->mutex);
+    state_->detail = std::move(detail);
 }
 
 void Progress::Finish() {

@@ -27,6 +27,8 @@ class Progress {
     ~Progress();
     void Advance(int64_t n = 1);
     void Finish();
+    // A short status shown after the counts on the next print (loss terms of an optimisation).
+    void SetDetail(std::string detail);
 
   private:
     struct State;

@@ -462,6 +462,12 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
                          ", split " + std::to_string(rep.split) + ", pruned " + std::to_string(rep.pruned) +
                          " → " + std::to_string(rep.after) + " Gaussians");
         }
+        {
+            std::string detail = "loss " + Format("%.3g", last_loss);
+            for (const auto& [k, v] : gres.diagnostics) detail += " " + k + " " + Format("%.3g", v);
+            if (depth_on) detail += " focal_depth " + Format("%.3g", depth_loss);
+            progress.SetDetail(detail);
+        }
         if (o.log_every > 0 && (it % o.log_every == 0 || it == o.iterations)) {
             std::string line = "iteration " + std::to_string(it) + ": loss " + Format("%.4g", last_loss);
             for (const auto& [k, v] : gres.diagnostics) line += " " + k + " " + Format("%.4g", v);

@@ -77,6 +77,7 @@ class Good(Base):
                  "--size", "64", "--views", "4"])
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn(b"palette: blue jeans, red shirt", r.stderr)
+        self.assertIn(b"| loss ", r.stderr)  # the progress line carries the loss terms
         a, b = PlyData.read(self.body), PlyData.read(out)
         self.assertEqual(b["vertex"].data.dtype.names, a["vertex"].data.dtype.names)  # every property kept
         self.assertEqual(b["vertex"].count, a["vertex"].count)
@@ -179,6 +180,9 @@ class Bad(Base):
     def test_palette_needs_part_labels(self):
         self.fails(["--prompt", "a red shirt"], 1, "stripped.ply", "property 'part'",
                    ply=self.without("part"))
+
+    def test_ply_without_colours(self):
+        self.fails(["--prompt", "a red shirt"], 1, "stripped.ply", "f_dc_0", ply=self.without("f_dc_0", "f_dc_1", "f_dc_2"))
 
     def test_depth_loss_needs_the_binding(self):
         stripped = self.without("bind_face", "bind_b0", "bind_b1", "bind_offset")
