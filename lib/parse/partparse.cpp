@@ -122,22 +122,29 @@ std::vector<ParsedPrompt> ParsePrompts(const PartparseOptions& o, const std::vec
     mo.actions_path = o.actions_path;
     mo.minilm_dir = o.minilm_dir;
     if (o.threshold >= 0) mo.threshold = o.threshold;
-    // The meaning parser is the offline backend, and the LLM's answers are checked against its inventory.
+    // The meaning parser is the offline backend, and the LLM's answers are checked against its inventory. It
+    // is built on first use (MiniLM and the inventory's embeddings take a second), so an LLM run that fails
+    // on the network fails at once and one that needs no check or fallback never loads it.
     std::unique_ptr<MeaningParser> meaning;
-    const bool offline = !o.use_llm || o.llm_fallback;
-    if ((offline && o.parser == "meaning") || (o.use_llm && o.llm_check))
-        meaning = std::make_unique<MeaningParser>(rules.lexicon(), mo);
+    auto meaning_parser = [&]() -> const MeaningParser& {
+        if (!meaning) meaning = std::make_unique<MeaningParser>(rules.lexicon(), mo);
+        return *meaning;
+    };
     std::unique_ptr<LlmParser> llm;
     if (o.use_llm) {
         LlmOptions lo = o.llm;
-        if (o.llm_check) lo.check = [&meaning](const ParsedPrompt& p) { return meaning->CheckPartTexts(p); };
+        if (o.llm_check) {
+            lo.check = [&meaning_parser](const ParsedPrompt& p) {
+                return meaning_parser().CheckPartTexts(p);
+            };
+        }
         try {
             llm = std::make_unique<LlmParser>(lo);
         } catch (const HttpError& e) {
             throw LlmError(o.llm.url + ": " + e.what());
         }
     }
-    if (!llm && meaning && o.parser == "meaning") return meaning->ParseBatch(prompts);
+    if (!llm && o.parser == "meaning") return meaning_parser().ParseBatch(prompts);
     std::vector<ParsedPrompt> out;
     for (const auto& p : prompts) {
         if (llm) {
@@ -149,7 +156,7 @@ std::vector<ParsedPrompt> ParsePrompts(const PartparseOptions& o, const std::vec
                 cli::Warn(std::string("LLM failed (") + e.what() + "); using the " + o.parser + " parser");
             }
         }
-        out.push_back(o.parser == "meaning" ? meaning->Parse(p) : rules.Parse(p));
+        out.push_back(o.parser == "meaning" ? meaning_parser().Parse(p) : rules.Parse(p));
     }
     return out;
 }
