@@ -8,17 +8,17 @@
 namespace gh::refine {
 namespace {
 
+// A uniform double in (0, 1): 53 random bits, never 0 (log(0) in Box–Muller).
+double OpenUnit(uint64_t& state) { return (static_cast<double>(SplitMix64(state) >> 11) + 0.5) * 0x1.0p-53; }
+
+}  // namespace
+
 uint64_t SplitMix64(uint64_t& state) {
     uint64_t z = (state += 0x9E3779B97F4A7C15ull);
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return z ^ (z >> 31);
 }
-
-// A uniform double in (0, 1): 53 random bits, never 0 (log(0) in Box–Muller).
-double OpenUnit(uint64_t& state) { return (static_cast<double>(SplitMix64(state) >> 11) + 0.5) * 0x1.0p-53; }
-
-}  // namespace
 
 SdsMode ParseSdsMode(const std::string& name) {
     if (name == "sds") return SdsMode::kSds;

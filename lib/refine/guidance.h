@@ -92,6 +92,9 @@ class NoiseSchedule {
 
 double SdsWeight(SdsWeighting weighting, double alpha_bar);
 
+// splitmix64: advances `state` and returns the next 64 random bits (also the loop's seed mixer).
+uint64_t SplitMix64(uint64_t& state);
+
 // Standard normal noise for one view, from its seed alone (Box–Muller on splitmix64, identical on every
 // platform and thread count), so the loop and a server reproduce the same ε.
 void SeededNoise(uint64_t seed, int64_t count, std::vector<float>* out);

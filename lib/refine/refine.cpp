@@ -34,12 +34,8 @@ extern "C" void OnStopSignal(int) { g_stop.store(true); }
 using Clock = std::chrono::steady_clock;
 double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-uint64_t Mix(uint64_t x) {
-    x += 0x9E3779B97F4A7C15ull;
-    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-    return x ^ (x >> 31);
-}
+// A seed mixed into well-spread bits.
+uint64_t Mix(uint64_t x) { return SplitMix64(x); }
 
 std::string Format(const char* fmt, double v) {
     char buf[64];

@@ -1,21 +1,7 @@
 // sdsrefine — optimise a Gaussian human's appearance from multi-view renders under a guidance.
-#include <cstdio>
-
 #include "cli/tool.h"
 #include "io/error.h"
 #include "refine/refine.h"
-
-namespace {
-
-Eigen::Vector3f ParseRgb(const std::string& s) {
-    float r, g, b;
-    char tail;
-    if (std::sscanf(s.c_str(), "%f,%f,%f%c", &r, &g, &b, &tail) != 3)
-        throw gh::UsageError("--bg: expected R,G,B");
-    return {r, g, b};
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
     gh::cli::Tool tool(
@@ -32,7 +18,7 @@ int main(int argc, char** argv) {
         /*stochastic=*/true);
     CLI::App& app = tool.app();
     gh::refine::SdsrefineOptions o;
-    std::string guide = "palette", cameras = "hybrid", mode = "sds", weighting = "sds", bg, t_min = "0.02",
+    std::string guide = "palette", cameras = "hybrid", mode = "sds", weighting = "sds", t_min = "0.02",
                 t_max = "0.98";
     bool no_suffix = false, no_focal = false, depth_on = false, depth_off = false, densify_on = false,
          densify_off = false;
@@ -68,7 +54,11 @@ int main(int argc, char** argv) {
     app.add_option("--elevation-min", c.elevation_min, "Random cameras: elevation range")
         ->capture_default_str();
     app.add_option("--elevation-max", c.elevation_max, "")->capture_default_str();
-    app.add_option("--bg", bg, "Background R,G,B in [0,1] (default 1,1,1; photometric: 0,0,0 as gsrender)");
+    std::vector<double> bg;
+    app.add_option("--bg", bg, "Background in [0,1] (default 1,1,1; photometric: 0,0,0 as gsrender)")
+        ->delimiter(',')
+        ->expected(3)
+        ->type_name("R,G,B");
     app.add_option("--guidance-scale", o.sds.guidance_scale, "CFG scale s (NFSD: τ)")->capture_default_str();
     app.add_option("--mode", mode, "sds | nfsd")->capture_default_str();
     app.add_option("--weighting", weighting, "w(t): sds (1−ᾱ) | uniform | fantasia3d")->capture_default_str();
@@ -108,7 +98,10 @@ int main(int argc, char** argv) {
         o.sds.weighting = r::ParseSdsWeighting(weighting);
         o.t_min = gh::optim::Schedule::Parse(t_min, "--t-min");
         o.t_max = gh::optim::Schedule::Parse(t_max, "--t-max");
-        if (!bg.empty()) o.background = ParseRgb(bg), o.background_set = true;
+        if (!bg.empty()) {
+            o.background = Eigen::Vector3d(bg[0], bg[1], bg[2]).cast<float>();
+            o.background_set = true;
+        }
         if (depth_on && depth_off) throw gh::UsageError("--focal-depth and --no-focal-depth contradict");
         if (densify_on && densify_off) throw gh::UsageError("--densify and --no-densify contradict");
         o.focal_depth = depth_on ? 1 : depth_off ? 0 : -1;
