@@ -104,6 +104,8 @@ void AnimateOptions::Check() const {
     if (max_frames < 0) throw UsageError("--max-frames must be >= 0");
     if (!(seconds > 0 && seconds <= 3600)) throw UsageError("--seconds must lie in (0, 3600]");
     if (source_index < 0) throw UsageError("--source-index must be >= 0");
+    if (pose_index < -1) throw UsageError("--index must be >= 0 (or -1: every pose as a keyframe)");
+    if (pose_index >= 0 && pose_path.empty()) throw UsageError("--index needs --pose");
     if (width < 1 || width > 16384 || height < 1 || height > 16384)
         throw UsageError("--size must be in [1, 16384]");
     if (!(elevation >= -90 && elevation <= 90)) throw UsageError("--elevation must lie in [-90, 90] degrees");
@@ -257,9 +259,9 @@ AnimateResult RunAnimate(const AnimateOptions& o) {
         cli::Verbose(std::to_string(held->size()) + " object Gaussians held by the " + contact_name);
     }
 
-    Clip clip = o.motion_path.empty()
-                    ? LoadPoseClip(o.pose_path, o.fps, o.seconds, RelaxedPose(o.actions_path), o.max_frames)
-                    : LoadAmassClip(o.motion_path, o.fps, o.max_frames, &model);
+    Clip clip = o.motion_path.empty() ? LoadPoseClip(o.pose_path, o.fps, o.seconds,
+                                                     RelaxedPose(o.actions_path), o.max_frames, o.pose_index)
+                                      : LoadAmassClip(o.motion_path, o.fps, o.max_frames, &model);
     const std::string motion_file = o.motion_path.empty() ? o.pose_path : o.motion_path;
     if (clip.poses.empty()) throw InputError(motion_file, "key 'poses'", "gives no frames");
     for (body::BodyPose& p : clip.poses) p.trans += source.trans;  // start where the PLY's body stands

@@ -18,6 +18,7 @@ struct AnimateOptions {
     std::string output_dir;   // frames folder (published all at once)
     std::string motion_path;  // AMASS-style motion.npz …
     std::string pose_path;    // … or a pose.npz (one pose: in and back out; several: keyframes)
+    int64_t pose_index = -1;  // ≥ 0: only that pose of the pose.npz (in and back out)
     std::string body_path;    // empty: the PLY's `body` comment if that file exists, else the default search
     std::string source_pose;  // the pose the PLY was made in (default: its `pose` comment)
     int64_t source_index = 0;

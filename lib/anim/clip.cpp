@@ -93,12 +93,17 @@ Clip LoadAmassClip(const std::string& path, double fps, int64_t max_frames, cons
 }
 
 Clip LoadPoseClip(const std::string& path, double fps, double seconds,
-                  const std::array<double, body::kSmplPoseDim>& relaxed, int64_t max_frames) {
+                  const std::array<double, body::kSmplPoseDim>& relaxed, int64_t max_frames, int64_t index) {
     Clip clip;
     clip.fps = fps;
     clip.upstream = io::ReadNpz(path);
     std::vector<body::BodyPose> keys = body::PosesFromNpz(clip.upstream);
     if (keys.empty()) throw InputError(path, "key 'poses'", "has no poses");
+    if (index >= static_cast<int64_t>(keys.size()))
+        throw InputError(path, "key 'poses'",
+                         "has " + std::to_string(keys.size()) + " poses; --index " + std::to_string(index) +
+                             " is out of range");
+    if (index >= 0) keys = {keys[static_cast<size_t>(index)]};
     const Eigen::Vector3d t0 = keys[0].trans;
     for (auto& k : keys) {
         k.trans -= t0;

@@ -38,8 +38,10 @@ Clip LoadAmassClip(const std::string& path, double fps, int64_t max_frames,
 
 // A pose.npz: one pose → `relaxed` eased into it over `seconds`, held for half of that, eased back; N poses →
 // keyframes 0 … N−1, `seconds` apart, eased. Frames at k/fps plus one at the end (the clip closes on its last
-// key). trans is taken relative to the first pose.
+// key). trans is taken relative to the first pose. `index` ≥ 0 takes only that pose of the N (a motiongen
+// --samples batch), as if the file held one.
 Clip LoadPoseClip(const std::string& path, double fps, double seconds,
-                  const std::array<double, body::kSmplPoseDim>& relaxed, int64_t max_frames);
+                  const std::array<double, body::kSmplPoseDim>& relaxed, int64_t max_frames,
+                  int64_t index = -1);
 
 }  // namespace gh::anim

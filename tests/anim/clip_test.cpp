@@ -96,6 +96,28 @@ TEST(LoadPoseClip, OnePoseGoesInAndBackOut) {
     std::remove(path.c_str());
 }
 
+TEST(LoadPoseClip, IndexPicksOneSampleOfABatch) {
+    std::vector<float> p(3 * 72, 0.f);
+    for (int i = 0; i < 3; ++i) p[72 * i + 3 * 18 + 1] = -0.5f * static_cast<float>(i + 1);
+    io::Npz npz;
+    npz.Set("poses", io::Array::From<float>({3, 72}, p));
+    const std::string path = TempPath("batch.npz");
+    io::WriteNpz(path, npz);
+    const std::array<double, body::kSmplPoseDim> relaxed{};
+    EXPECT_EQ(LoadPoseClip(path, 10, 1.0, relaxed, 0).poses.size(), 21u);  // keyframes 0 → 1 → 2
+    const Clip one = LoadPoseClip(path, 10, 1.0, relaxed, 0, 2);
+    ASSERT_EQ(one.poses.size(), 26u);  // in, hold, out: as a file with that pose alone
+    EXPECT_NEAR(one.poses[12].axis_angle[3 * 18 + 1], -1.5, 1e-6);
+    try {
+        LoadPoseClip(path, 10, 1.0, relaxed, 0, 3);
+        FAIL() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_EQ(e.field(), "key 'poses'");
+        EXPECT_NE(std::string(e.what()).find("--index 3"), std::string::npos);
+    }
+    std::remove(path.c_str());
+}
+
 TEST(RelaxedPose, LowersTheArms) {
     const auto p = RelaxedPose();
     // Shoulders (16 left, 17 right) rotated about Z by opposite, large angles; legs straight.

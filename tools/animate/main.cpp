@@ -31,6 +31,9 @@ int main(int argc, char** argv) {
     auto* pose =
         app.add_option("--pose", o.pose_path, "pose.npz (one pose, or keyframes)")->type_name("P.npz");
     motion->excludes(pose);
+    app.add_option("--index", o.pose_index,
+                   "--pose: only this pose of the file, eased in and back out (-1: every pose as a keyframe)")
+        ->capture_default_str();
     app.add_option("--body", o.body_path,
                    "Body model .npz (default: the PLY's `body` comment, else the default model)");
     app.add_option("--source-pose", o.source_pose,
