@@ -205,11 +205,17 @@ Mp4Writer::Mp4Writer(std::string path, int width, int height, double fps) : impl
     if (!(fps > 0) || !std::isfinite(fps)) throw Error(m.path + ": frame rate must be positive");
     // The backend picks the container from the extension, so the temporary name ends in .mp4 too.
     m.file = std::make_unique<TempFile>(m.path, ".mp4");
+    // H.264 ('avc1', libx264 behind OpenCV's FFmpeg backend) is what browsers and players expect; it needs
+    // even sizes (4:2:0). Odd sizes, or an FFmpeg without the encoder, fall back to MPEG-4 Part 2 ('mp4v').
     std::string why;
     try {
-        if (!m.writer.open(m.file->temp_path(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'),
+        const bool even = width % 2 == 0 && height % 2 == 0;
+        if (!(even &&
+              m.writer.open(m.file->temp_path(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'),
+                            fps, cv::Size(width, height), true)) &&
+            !m.writer.open(m.file->temp_path(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'),
                            fps, cv::Size(width, height), true)) {
-            why = "OpenCV's FFmpeg backend with 'mp4v' is not available";
+            why = "OpenCV's FFmpeg backend has neither 'avc1' nor 'mp4v'";
         }
     } catch (const cv::Exception& e) {
         why = e.err;

@@ -53,7 +53,8 @@ struct RgbImage {
 // display-encoded, as gsrender writes them). Throws InputError naming the path (and the missing channel).
 RgbImage ReadRgbImage(const std::string& path);
 
-// Streams 8-bit RGB frames into an MP4 (OpenCV's FFmpeg backend, fourcc 'mp4v'). The frames go to a temporary
+// Streams 8-bit RGB frames into an MP4 (OpenCV's FFmpeg backend: H.264 'avc1' at even sizes, else or without
+// libx264 MPEG-4 Part 2 'mp4v'). The frames go to a temporary
 // file in the target folder; Commit() renames it into place, and destroying the writer uncommitted removes
 // it.
 class Mp4Writer {

@@ -209,5 +209,22 @@ TEST_F(ImageTest, Mp4WriterCommitsOrLeavesNothing) {
     EXPECT_THROW(Mp4Writer(Path("no/v.mp4"), w, h, 10), Error);
 }
 
+// Even sizes are H.264 (what browsers play: the demo's index.html), odd sizes fall back to MPEG-4 Part 2.
+TEST_F(ImageTest, Mp4WriterPicksH264AtEvenSizes) {
+    const auto codec_of = [&](const std::string& name, int w, int h) {
+        std::vector<float> frame(static_cast<size_t>(w) * h * 3, 0.5f);
+        Mp4Writer video(Path(name), w, h, 10);
+        for (int i = 0; i < 3; ++i) video.Add(frame.data());
+        video.Commit();
+        cv::VideoCapture in(Path(name), cv::CAP_FFMPEG);
+        EXPECT_TRUE(in.isOpened());
+        const int fourcc = static_cast<int>(in.get(cv::CAP_PROP_FOURCC));
+        return std::string{static_cast<char>(fourcc & 255), static_cast<char>((fourcc >> 8) & 255),
+                           static_cast<char>((fourcc >> 16) & 255), static_cast<char>((fourcc >> 24) & 255)};
+    };
+    EXPECT_EQ(codec_of("even.mp4", 64, 48), "avc1");
+    EXPECT_EQ(codec_of("odd.mp4", 63, 47), "mp4v");
+}
+
 }  // namespace
 }  // namespace gh::io
