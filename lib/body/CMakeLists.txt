@@ -2,6 +2,8 @@ add_library(gh_body STATIC
   body_model.cpp
   body_gaussians.cpp
   mesh_io.cpp
+  mesh_gaussians.cpp
+  mesh2gs.cpp
   pose_io.cpp
   smpl2gs.cpp
 )

@@ -99,6 +99,76 @@ std::vector<double> NearestNeighbourSpacing(const RowMatrixX3d& points, int k) {
     return spacing;
 }
 
+SurfaceSamples SampleSurface(const RowMatrixX3d& vertices, const RowMatrixX3i& faces, int64_t count,
+                             std::mt19937_64& rng, const std::string& source, const std::string& field) {
+    const int64_t F = faces.rows();
+    if (F == 0) throw InputError(source, field, "has no faces to sample");
+    // Area-weighted face choice by inverse CDF, uniform barycentrics by the square-root warp.
+    std::vector<double> cdf(F);
+    double total = 0;
+    for (int64_t f = 0; f < F; ++f) {
+        Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)),
+                        c = vertices.row(faces(f, 2));
+        total += 0.5 * (b - a).cross(c - a).norm();
+        cdf[f] = total;
+    }
+    if (!(total > 0)) throw InputError(source, field, "the mesh has zero area");
+    const int64_t n = std::max<int64_t>(count, 0);
+    SurfaceSamples s;
+    s.face.resize(n);
+    s.weights.resize(n);
+    s.points.resize(n, 3);
+    s.normals.resize(n);
+    s.tangents.resize(n);
+    for (int64_t i = 0; i < n; ++i) {
+        double u = Uniform(rng) * total;
+        int64_t f = std::min<int64_t>(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin(), F - 1);
+        double r1 = std::sqrt(Uniform(rng)), r2 = Uniform(rng);
+        double w0 = 1.0 - r1, w1 = r1 * (1.0 - r2), w2 = r1 * r2;
+        Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)),
+                        c = vertices.row(faces(f, 2));
+        s.face[i] = static_cast<int32_t>(f);
+        s.weights[i] = {w0, w1, w2};
+        s.points.row(i) = (w0 * a + w1 * b + w2 * c).transpose();
+        Eigen::Vector3d fn = (b - a).cross(c - a);
+        s.normals[i] = fn.squaredNorm() > 0 ? fn.normalized() : Eigen::Vector3d::UnitY();
+        s.tangents[i] = b - a;
+    }
+    return s;
+}
+
+io::GaussianCloud SurfaceGaussians(const RowMatrixX3d& centers, const std::vector<Eigen::Vector3d>& normals,
+                                   const std::vector<Eigen::Vector3d>& tangents,
+                                   const std::vector<Eigen::Vector3d>& rgb, int sh_degree, double opacity,
+                                   double flatness, int knn) {
+    if (sh_degree < 0 || sh_degree > 3) throw Error("sh degree must be 0..3");
+    if (!(opacity > 0 && opacity < 1)) throw Error("opacity must lie in (0, 1)");
+    if (!(flatness > 0 && flatness <= 1)) throw Error("flatness must lie in (0, 1]");
+    const int64_t n = centers.rows();
+    std::vector<double> spacing = NearestNeighbourSpacing(centers, knn);
+
+    io::GaussianCloud cloud;
+    cloud.Resize(n, sh_degree);
+    const int K = cloud.num_sh();
+    const float opacity_logit = static_cast<float>(Logit(opacity));
+    for (int64_t i = 0; i < n; ++i) {
+        for (int c = 0; c < 3; ++c) cloud.means[3 * i + c] = static_cast<float>(centers(i, c));
+        for (int c = 0; c < 3; ++c)
+            cloud.sh[(i * K) * 3 + c] = static_cast<float>((rgb[i][c] - 0.5) / io::kShC0);
+        cloud.opacities[i] = opacity_logit;
+        const double s = std::log(spacing[i]);
+        cloud.log_scales[3 * i + 0] = static_cast<float>(s);
+        cloud.log_scales[3 * i + 1] = static_cast<float>(s);
+        cloud.log_scales[3 * i + 2] = static_cast<float>(s + std::log(flatness));
+        Eigen::Quaterniond q = FrameFromNormal(normals[i], tangents[i]);
+        cloud.quats[4 * i + 0] = static_cast<float>(q.w());
+        cloud.quats[4 * i + 1] = static_cast<float>(q.x());
+        cloud.quats[4 * i + 2] = static_cast<float>(q.y());
+        cloud.quats[4 * i + 3] = static_cast<float>(q.z());
+    }
+    return cloud;
+}
+
 io::GaussianCloud BodyToGaussians(const BodyModel& model, const RowMatrixX3d& vertices,
                                   const BodyGaussianOptions& o) {
     if (o.sh_degree < 0 || o.sh_degree > 3) throw Error("sh degree must be 0..3");
@@ -141,81 +211,44 @@ io::GaussianCloud BodyToGaussians(const BodyModel& model, const RowMatrixX3d& ve
         part = model.part_labels;
     } else {
         if (o.count <= 0) throw Error("--count must be positive");
-        if (F == 0) throw InputError(model.source, "key 'f'", "has no faces to sample");
-        // Area-weighted face choice by inverse CDF, uniform barycentrics by the square-root warp.
-        std::vector<double> cdf(F);
-        double total = 0;
-        for (int64_t f = 0; f < F; ++f) {
-            Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)),
-                            c = vertices.row(faces(f, 2));
-            total += 0.5 * (b - a).cross(c - a).norm();
-            cdf[f] = total;
-        }
-        if (!(total > 0)) throw InputError(model.source, "key 'f'", "the mesh has zero area");
+        SurfaceSamples s = SampleSurface(vertices, faces, o.count, rng, model.source, "key 'f'");
         const int64_t n = o.count;
-        face_of.resize(n);
+        face_of = std::move(s.face);
         b0.resize(n);
         b1.resize(n);
-        centers.resize(n, 3);
-        normals.resize(n);
-        tangents.resize(n);
         part.resize(n);
         for (int64_t i = 0; i < n; ++i) {
-            double u = Uniform(rng) * total;
-            int64_t f = std::min<int64_t>(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin(), F - 1);
-            double r1 = std::sqrt(Uniform(rng)), r2 = Uniform(rng);
-            double w0 = 1.0 - r1, w1 = r1 * (1.0 - r2), w2 = r1 * r2;
-            Eigen::Vector3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)),
-                            c = vertices.row(faces(f, 2));
-            face_of[i] = static_cast<int32_t>(f);
-            b0[i] = static_cast<float>(w0);
-            b1[i] = static_cast<float>(w1);
-            centers.row(i) = (w0 * a + w1 * b + w2 * c).transpose();
-            Eigen::Vector3d fn = (b - a).cross(c - a);
-            normals[i] = fn.squaredNorm() > 0 ? fn.normalized() : Eigen::Vector3d::UnitY();
-            tangents[i] = b - a;
-            int corner = w0 >= w1 && w0 >= w2 ? 0 : (w1 >= w2 ? 1 : 2);
-            part[i] = model.part_labels[faces(f, corner)];
+            const Eigen::Vector3d& w = s.weights[i];
+            b0[i] = static_cast<float>(w[0]);
+            b1[i] = static_cast<float>(w[1]);
+            int corner = w[0] >= w[1] && w[0] >= w[2] ? 0 : (w[1] >= w[2] ? 1 : 2);
+            part[i] = model.part_labels[faces(face_of[i], corner)];
         }
+        centers = std::move(s.points);
+        normals = std::move(s.normals);
+        tangents = std::move(s.tangents);
     }
 
     const int64_t n = centers.rows();
-    std::vector<double> spacing = NearestNeighbourSpacing(centers, o.knn);
-
-    io::GaussianCloud cloud;
-    cloud.Resize(n, o.sh_degree);
-    const int K = cloud.num_sh();
-    const float opacity_logit = static_cast<float>(Logit(o.opacity));
+    std::vector<Eigen::Vector3d> rgb(n, Eigen::Vector3d::Constant(0.5));  // every ColorScheme sets it below
     for (int64_t i = 0; i < n; ++i) {
-        for (int c = 0; c < 3; ++c) cloud.means[3 * i + c] = static_cast<float>(centers(i, c));
-        Eigen::Vector3d rgb = Eigen::Vector3d::Constant(0.5);  // every ColorScheme sets it below
         switch (o.color) {
             case ColorScheme::kRandom:
-                rgb = {Uniform(rng), Uniform(rng), Uniform(rng)};
+                rgb[i] = {Uniform(rng), Uniform(rng), Uniform(rng)};
                 break;
             case ColorScheme::kGray:
-                rgb = {0.5, 0.5, 0.5};
+                rgb[i] = {0.5, 0.5, 0.5};
                 break;
             case ColorScheme::kSkin:
-                rgb = {0.87, 0.68, 0.56};
+                rgb[i] = {0.87, 0.68, 0.56};
                 break;
             case ColorScheme::kParts:
-                rgb = PartColor(part[i]);
+                rgb[i] = PartColor(part[i]);
                 break;
         }
-        for (int c = 0; c < 3; ++c)
-            cloud.sh[(i * K) * 3 + c] = static_cast<float>((rgb[c] - 0.5) / io::kShC0);
-        cloud.opacities[i] = opacity_logit;
-        const double s = std::log(spacing[i]);
-        cloud.log_scales[3 * i + 0] = static_cast<float>(s);
-        cloud.log_scales[3 * i + 1] = static_cast<float>(s);
-        cloud.log_scales[3 * i + 2] = static_cast<float>(s + std::log(o.flatness));
-        Eigen::Quaterniond q = FrameFromNormal(normals[i], tangents[i]);
-        cloud.quats[4 * i + 0] = static_cast<float>(q.w());
-        cloud.quats[4 * i + 1] = static_cast<float>(q.x());
-        cloud.quats[4 * i + 2] = static_cast<float>(q.y());
-        cloud.quats[4 * i + 3] = static_cast<float>(q.z());
     }
+    io::GaussianCloud cloud =
+        SurfaceGaussians(centers, normals, tangents, rgb, o.sh_degree, o.opacity, o.flatness, o.knn);
     cloud.binding.part = std::move(part);
     cloud.binding.face = std::move(face_of);
     cloud.binding.b0 = std::move(b0);

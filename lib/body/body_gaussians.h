@@ -6,7 +6,9 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "body/body_model.h"
 #include "io/gaussian_ply.h"
@@ -29,6 +31,27 @@ struct BodyGaussianOptions {
 
 // The colour each part gets with ColorScheme::kParts (left parts cool, right parts warm).
 Eigen::Vector3d PartColor(int part);
+
+// Area-uniform samples on a triangle mesh (seed 001's surface sampling): a face by inverse CDF over the face
+// areas, barycentrics by the square-root warp, two draws of `rng` then one, in that order per sample. Each
+// sample keeps its face, barycentrics (w0, w1, w2) of the face's corners, point, unit face normal (+Y for a
+// degenerate face) and tangent (b − a). Throws InputError(source, field) when there is no face or no area.
+struct SurfaceSamples {
+    std::vector<int32_t> face;
+    std::vector<Eigen::Vector3d> weights;
+    RowMatrixX3d points;
+    std::vector<Eigen::Vector3d> normals, tangents;
+};
+SurfaceSamples SampleSurface(const RowMatrixX3d& vertices, const RowMatrixX3i& faces, int64_t count,
+                             std::mt19937_64& rng, const std::string& source, const std::string& field);
+
+// The 3DGS initialisation on given points: colour `rgb` as the SH DC term ((c − 0.5)/C0, higher bands zero),
+// `opacity` as a logit, scale NearestNeighbourSpacing(k = knn) in the plane and × `flatness` along the
+// normal, rotation with z along the normal and x along the tangent. No binding.
+io::GaussianCloud SurfaceGaussians(const RowMatrixX3d& centers, const std::vector<Eigen::Vector3d>& normals,
+                                   const std::vector<Eigen::Vector3d>& tangents,
+                                   const std::vector<Eigen::Vector3d>& rgb, int sh_degree, double opacity,
+                                   double flatness, int knn);
 
 // Builds the Gaussians on `vertices` (the posed mesh, in world coordinates) with the model's faces and
 // labels. Positions are not centred here; see CenterCloud.

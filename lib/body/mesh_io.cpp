@@ -59,7 +59,10 @@ TriangleMesh ReadTriangleMesh(const std::string& path) {
         throw InputError(path, "", "unknown mesh format '" + ext + "', expected .obj, .off, .stl or .ply");
     }
     Mesh mesh;
-    OpenMesh::IO::Options opt;
+    mesh.request_vertex_colors();
+    mesh.request_face_colors();
+    // Asked for; read_mesh leaves set only what the file had.
+    OpenMesh::IO::Options opt = OpenMesh::IO::Options::VertexColor | OpenMesh::IO::Options::FaceColor;
     // OpenMesh reports failures on its own log streams; keep stderr to our one line.
     omerr().disable();
     omlog().disable();
@@ -79,16 +82,35 @@ TriangleMesh ReadTriangleMesh(const std::string& path) {
             out.vertices(v.idx(), k) = p[k];
         }
     }
+    // Vec3uc colours: OpenMesh's readers scale float colours in the file to 0..255.
+    const auto rgb = [](const Mesh::Color& c) -> Eigen::Vector3d {
+        return Eigen::Vector3d(c[0], c[1], c[2]) / 255.0;
+    };
+    const bool vertex_colors = opt.check(OpenMesh::IO::Options::VertexColor);
+    const bool face_colors = opt.check(OpenMesh::IO::Options::FaceColor);
+    if (vertex_colors) {
+        out.vertex_colors.resize(out.vertices.rows(), 3);
+        for (const auto& v : mesh.vertices()) out.vertex_colors.row(v.idx()) = rgb(mesh.color(v)).transpose();
+    }
     std::vector<std::array<int, 3>> tris;
+    std::vector<Eigen::Vector3d> tri_colors;
     for (const auto& f : mesh.faces()) {
         std::vector<int> ids;
         for (const auto& v : mesh.fv_range(f)) ids.push_back(v.idx());
-        for (size_t i = 1; i + 1 < ids.size(); ++i) tris.push_back({ids[0], ids[i], ids[i + 1]});
+        for (size_t i = 1; i + 1 < ids.size(); ++i) {
+            tris.push_back({ids[0], ids[i], ids[i + 1]});
+            if (face_colors) tri_colors.push_back(rgb(mesh.color(f)));
+        }
     }
     if (tris.empty()) throw InputError(path, "", "holds no triangle");
     out.faces.resize(static_cast<Eigen::Index>(tris.size()), 3);
     for (size_t f = 0; f < tris.size(); ++f) {
         for (int k = 0; k < 3; ++k) out.faces(static_cast<Eigen::Index>(f), k) = tris[f][k];
+    }
+    if (face_colors) {
+        out.face_colors.resize(static_cast<Eigen::Index>(tri_colors.size()), 3);
+        for (size_t f = 0; f < tri_colors.size(); ++f)
+            out.face_colors.row(static_cast<Eigen::Index>(f)) = tri_colors[f].transpose();
     }
     return out;
 }

@@ -18,10 +18,15 @@ void WriteBodyMesh(const std::string& path, const RowMatrixX3d& vertices, const 
 struct TriangleMesh {
     RowMatrixX3d vertices;
     RowMatrixX3i faces;
+    // RGB in [0, 1] as the file gives them (OpenMesh's vertex / face colour options): one row per vertex, or
+    // one per triangle (a polygon's colour on each triangle of its fan); empty when the file has none.
+    RowMatrixX3d vertex_colors;
+    RowMatrixX3d face_colors;
 };
 
-// Reads OBJ, OFF, STL (ascii or binary) or PLY by extension; polygons are triangulated as fans. Throws
-// InputError naming the file when it cannot be read, holds no triangle, or has non-finite coordinates.
+// Reads OBJ, OFF, STL (ascii or binary) or PLY by extension; polygons are triangulated as fans, colours read
+// where the format has them. Throws InputError naming the file when it cannot be read, holds no triangle,
+// or has non-finite coordinates.
 TriangleMesh ReadTriangleMesh(const std::string& path);
 
 }  // namespace gh::body
