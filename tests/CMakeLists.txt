@@ -10,7 +10,7 @@ set(GH_PYTHON "${PROJECT_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH "Python wi
 # The core build (GH_CORE_ONLY, the aarch64 CI) leaves out the code these tests check (top-level CMakeLists.txt):
 # image files (OpenCV, OpenEXR), Gaussian placement (CGAL), mesh I/O (OpenMesh).
 if(GH_CORE_ONLY)
-  set(GH_CORE_SKIPPED_TESTS io_image_test io_resize_test body_gaussians_test body_default_model_test body_mesh_io_test)
+  set(GH_CORE_SKIPPED_TESTS io_image_test io_resize_test body_gaussians_test body_default_model_test body_mesh_io_test body_mesh_gaussians_test)
 endif()
 
 function(gh_add_gtest name)
