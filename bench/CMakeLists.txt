@@ -22,3 +22,5 @@ target_link_libraries(animate_bench PRIVATE gh_anim gh_body gh_splat benchmark::
 add_executable(motion_sample_bench motion_sample_bench.cpp)
 target_link_libraries(motion_sample_bench PRIVATE gh_motion_infer benchmark::benchmark)
 target_compile_definitions(motion_sample_bench PRIVATE GH_DATA_DIR="${GH_DATA_DIR}")
+add_executable(plot_csv plot_csv.cpp)  # not Google Benchmark: a CSV → line-chart PNG for scripts/reproduce.sh
+target_link_libraries(plot_csv PRIVATE gh_eval)

@@ -41,3 +41,12 @@ gh_add_cli_tests(sdsrefine_remote sdsrefine_remote_cli_test.py
                  BINARIES $<TARGET_FILE:sdsrefine> $<TARGET_FILE:smpl2gs> TIMEOUT 300)
 gh_add_cli_tests(animate animate_cli_test.py
                  BINARIES $<TARGET_FILE:animate> $<TARGET_FILE:smpl2gs> TIMEOUT 300)
+# make reproduce in its quick mode (scripts/reproduce.sh, about 1 min here): long, so a generous timeout, a high
+# COST (CTest starts it first in a parallel run instead of leaving it for last) and a label to leave it out with
+# `ctest -LE reproduce`.
+gh_add_cli_tests(reproduce reproduce_test.py BINARIES ${PROJECT_BINARY_DIR} TIMEOUT 900)
+set_tests_properties(cli_reproduce_Reproduce.test_quick_report cli_reproduce_Reproduce.test_missing_corpus_is_one_line
+                     cli_reproduce_Reproduce.test_bad_url_and_usage PROPERTIES LABELS "reproduce;slow")
+set_tests_properties(cli_reproduce_Reproduce.test_quick_report PROPERTIES COST 1000)
+gh_add_cli_tests(gsview gsview_cli_test.py
+                 BINARIES $<TARGET_FILE:gsview> $<TARGET_FILE:gsrender> $<TARGET_FILE:smpl2gs> TIMEOUT 300)
