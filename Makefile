@@ -7,7 +7,7 @@ CMAKE_ARGS ?=
 PYTHON_ENV := .venv
 DEPS_STAMP := $(BUILD)/.deps-stamp
 
-.PHONY: all deps build test test-asan test-aarch64 test-llm bench demo fuzz fuzz-run format format-check clean help train \
+.PHONY: all deps build test test-asan test-aarch64 test-llm bench demo reproduce fuzz fuzz-run format format-check clean help train \
         server-deps test-server
 
 all: build
@@ -21,7 +21,8 @@ help:
 	@echo "make test-llm   partparse --llm against a local llama.cpp server (first run builds it, ~8 min)"
 	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
 	@echo "make train      train motiongen's six part models and fuse's fusion network into data/models/ (docs/motion.md)"
-	@echo "make demo       posed body -> Gaussians -> out/demo/"
+	@echo "make demo       five prompts, text -> posed, refined, animated Gaussian humans -> out/demo/index.html (CPU, ~3 min)"
+	@echo "make reproduce  our analogues of the seed papers' tables -> out/report/report.md (REPRODUCE_QUICK=1: reduced)"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
 	@echo "make format     clang-format the tracked C++ sources in place; make format-check only checks (CI)"
 	@echo "make server-deps  the reference model server's Python env (server/.venv, Debian torch; ~2 min)"
@@ -58,6 +59,9 @@ bench: build
 
 demo: build
 	bash scripts/demo.sh $(BUILD) out/demo
+
+reproduce: build
+	bash scripts/reproduce.sh $(BUILD) out/report
 
 fuzz: $(DEPS_STAMP)
 	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DGH_BUILD_FUZZ=ON \

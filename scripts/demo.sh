@@ -1,34 +1,217 @@
 #!/usr/bin/env bash
-# make demo: a posed body → 3D Gaussians → renders. Writes out/demo/{pose.npz, human.ply, human_surface.ply,
-# body.ply} and out/demo/views/ (8 orbit views as PNG/EXR, cameras.json) with a turntable video.
+# make demo: text → posed, refined, animated 3D Gaussian humans, on the CPU, no model server needed.
+#
+#   scripts/demo.sh [BUILD] [OUT]        (make demo: build, out/demo)
+#
+# For each prompt it runs the real pipeline, one tool per stage, the same commands the README shows:
+#   partparse | motiongen | fuse → pose.npz;  smpl2gs → human.ply;  sdsrefine → refined.ply;
+#   gsrender → turntable strip;  [mesh2gs → the held object];  animate → frames, clip.mp4, seq.npz;
+# then evalfid over all prompts' samples, and writes OUT/{index.html, metrics.json, pipeline.sh}.
+#
+# Environment (all optional):
+#   GUIDANCE_URL   refine with the model server at this URL (sdsrefine --guide remote, docs/server.md) instead
+#                  of the palette guidance; CLIP scores (evalfid clip) then come from the same server
+#   DEMO_QUICK=1   one prompt (the knight with a sword), few iterations, small renders: the CTest run
+#   DEMO_PROMPTS   a file with one prompt per line instead of the five built-in ones
+#   DEMO_ITERS, DEMO_COUNT, DEMO_SAMPLES, DEMO_SIZE, DEMO_SEED: refinement iterations, Gaussians per human,
+#                  pose samples per prompt, render size, seed
 set -euo pipefail
-BUILD=${1:-build}
+BUILD=$(cd "${1:-build}" && pwd)
 OUT=${2:-out/demo}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PY="$ROOT/.venv/bin/python"
-mkdir -p "$OUT"
 export GH_DATA_DIR="$ROOT/data"
+T="$BUILD/tools"
 
-# Two poses in the SMPL convention (axis-angle, radians): standing relaxed, and raising both arms.
-"$PY" - "$OUT/pose.npz" <<'PY'
-import sys
-import numpy as np
-poses = np.zeros((2, 72), np.float32)
-L_SHOULDER, R_SHOULDER, L_ELBOW, R_ELBOW = 16, 17, 18, 19
-poses[0, 3 * L_SHOULDER + 2] = -np.radians(75)   # arms hang at the sides ("do nothing")
-poses[0, 3 * R_SHOULDER + 2] = np.radians(75)
-poses[1, 3 * L_SHOULDER + 2] = np.radians(70)    # raise both arms
-poses[1, 3 * R_SHOULDER + 2] = -np.radians(70)
-poses[1, 3 * L_ELBOW + 2] = np.radians(10)
-poses[1, 3 * R_ELBOW + 2] = -np.radians(10)
-np.savez(sys.argv[1], poses=poses, betas=np.zeros((2, 10), np.float32), trans=np.zeros((2, 3), np.float32),
-         text=np.array("a person raises both arms"))
-PY
+die() {
+    echo "demo: $*" >&2
+    exit 1
+}
+[[ -x "$PY" ]] || die "$PY is missing: run \`make deps\`"
+for tool in partparse/partparse motiongen/motiongen fuse/fuse smpl2gs/smpl2gs sdsrefine/sdsrefine \
+    gsrender/gsrender animate/animate evalfid/evalfid mesh2gs/mesh2gs; do
+    [[ -x "$T/$tool" ]] || die "$T/$tool is missing: build first (make)"
+done
 
-"$BUILD/tools/smpl2gs/smpl2gs" "$OUT/pose.npz" --index 1 -o "$OUT/human.ply" --mesh-out "$OUT/body.ply"
-"$BUILD/tools/smpl2gs/smpl2gs" "$OUT/pose.npz" --index 1 --mode surface --count 100000 --color parts \
-  -o "$OUT/human_surface.ply"
-"$BUILD/tools/gsrender/gsrender" "$OUT/human_surface.ply" -o "$OUT/views" --orbit 8 --elevation 15 --radius 3.2 \
-  --size 512 --bg 1,1,1 --video "$OUT/turntable.mp4"
-echo "demo: wrote $OUT/human.ply (one Gaussian per vertex), $OUT/human_surface.ply (100K surface Gaussians," \
-     "part colours), $OUT/body.ply (posed mesh), $OUT/views/ (renders) and $OUT/turntable.mp4"
+if [[ "${DEMO_QUICK:-0}" == 1 ]]; then
+    ITERS=${DEMO_ITERS:-40} COUNT=${DEMO_COUNT:-8000} SAMPLES=${DEMO_SAMPLES:-4} SIZE=${DEMO_SIZE:-128}
+    FPS=12 REAL=500
+else
+    ITERS=${DEMO_ITERS:-300} COUNT=${DEMO_COUNT:-30000} SAMPLES=${DEMO_SAMPLES:-8} SIZE=${DEMO_SIZE:-256}
+    FPS=24 REAL=2000
+fi
+SEED=${DEMO_SEED:-0}
+[[ "$ITERS$COUNT$SAMPLES$SIZE$SEED" =~ ^[0-9]+$ ]] || die "DEMO_ITERS, DEMO_COUNT, DEMO_SAMPLES, DEMO_SIZE and DEMO_SEED must be whole numbers"
+((SIZE % 2 == 0)) || die "DEMO_SIZE must be even (H.264 video)"
+
+PROMPTS=()
+if [[ -n "${DEMO_PROMPTS:-}" ]]; then
+    [[ -r "$DEMO_PROMPTS" ]] || die "DEMO_PROMPTS: cannot read $DEMO_PROMPTS"
+    while IFS= read -r line; do
+        [[ -z "${line// /}" || "$line" == \#* ]] || PROMPTS+=("$line")
+    done <"$DEMO_PROMPTS"
+    ((${#PROMPTS[@]})) || die "DEMO_PROMPTS: $DEMO_PROMPTS holds no prompt"
+elif [[ "${DEMO_QUICK:-0}" == 1 ]]; then
+    PROMPTS=("a knight in red armour raises a sword with the right hand")
+else
+    PROMPTS=("a person raises both arms"
+        "a person kicks with the left leg"
+        "a person bends over and spreads the arms"
+        "a person walks forward and swings the arms"
+        "a knight in red armour raises a sword with the right hand")
+fi
+
+if [[ -n "${GUIDANCE_URL:-}" ]]; then
+    GUIDE=(--guide remote --server "$GUIDANCE_URL")
+    GUIDE_NAME="remote model server ($GUIDANCE_URL)"
+else
+    GUIDE=(--guide palette)
+    GUIDE_NAME="palette (colour words; no model)"
+fi
+
+# Everything is built in a staging folder next to OUT and moved into place at the end: a failed run leaves
+# the previous demo as it was.
+mkdir -p "$(dirname "$OUT")"
+STAGE=$(mktemp -d "$(dirname "$OUT")/.demo.XXXXXX")
+trap 'rm -rf "$STAGE"' EXIT
+START=$(date +%s%N)
+PIPELINE="$STAGE/pipeline.sh"
+{
+    echo "#!/usr/bin/env bash"
+    echo "# The commands \`make demo\` ran ($(date -u +%Y-%m-%dT%H:%MZ)), with the tools on PATH:"
+    echo "#   export PATH=\"$T/partparse:$T/motiongen:$T/fuse:$T/smpl2gs:$T/sdsrefine:$T/gsrender:$T/animate:$T/evalfid:$T/mesh2gs:\$PATH\""
+    echo "# Run it from this folder to redo the demo in place."
+    echo "set -euo pipefail"
+    echo 'cd "$(dirname "$0")"'
+} >"$PIPELINE"
+
+# Commands go into pipeline.sh as a user would type them: tool names without the build path, file names
+# relative to the demo folder, words quoted only where the shell needs it.
+shown() {
+    local a out=()
+    for a in "$@"; do
+        a=${a//$T\/*\//}
+        a=${a#$STAGE/}
+        if [[ "$a" =~ ^[A-Za-z0-9_./,:=+@%-]+$ ]]; then out+=("$a"); else out+=("'${a//\'/\'\\\'\'}'"); fi
+    done
+    echo "${out[*]}"
+}
+STAGE_TIMES="$STAGE/stage_times.tsv"
+: >"$STAGE_TIMES"
+# run NAME CMD…: logs the command into pipeline.sh, runs it, times it (stage_times.tsv, milliseconds).
+run() {
+    local name=$1 t0
+    shift
+    shown "$@" >>"$PIPELINE"
+    t0=$(date +%s%N)
+    "$@"
+    echo -e "$name\t$((($(date +%s%N) - t0) / 1000000))" >>"$STAGE_TIMES"
+}
+# also CMD…: logs it into pipeline.sh and runs it (the untimed glue: folders, the strip, the pose batch).
+also() {
+    shown "$@" >>"$PIPELINE"
+    "$@"
+}
+# pipe NAME CMD… -- CMD… -- …: one shell pipeline, logged as `a | b | c`.
+pipe() {
+    local name=$1 t0 line="" cmds=() cur=()
+    shift
+    for a in "$@" --; do
+        if [[ "$a" == -- ]]; then
+            line+="${line:+ | }$(shown "${cur[@]}")"
+            cmds+=("$(printf '%q ' "${cur[@]}")")
+            cur=()
+        else
+            cur+=("$a")
+        fi
+    done
+    echo "$line" >>"$PIPELINE"
+    t0=$(date +%s%N)
+    local joined
+    joined=$(printf '%s| ' "${cmds[@]}")
+    bash -o pipefail -c "${joined%| }"
+    echo -e "$name\t$((($(date +%s%N) - t0) / 1000000))" >>"$STAGE_TIMES"
+}
+
+n=${#PROMPTS[@]}
+echo "demo: $n prompt(s) → $OUT (guidance: $GUIDE_NAME; $ITERS iterations, $COUNT Gaussians, ${SIZE}² renders)" >&2
+echo "demo: the reference poses for FID: the embedded corpus's test split ($REAL samples)" >&2
+echo "# the FID reference: the embedded corpus's test split" >>"$PIPELINE"
+run corpus "$T/motiongen/motiongen" corpus --synthetic --count "$REAL" --split test --seed 1 \
+    -o "$STAGE/corpus_test.npz" -q
+
+MANIFEST="$STAGE/manifest.tsv"
+: >"$MANIFEST"
+declare -A OBJECT_PLY=()
+for i in "${!PROMPTS[@]}"; do
+    prompt=${PROMPTS[$i]}
+    # 01-raises-both-arms: the number, then up to six words of the prompt without its subject
+    words=$(echo "$prompt" | tr 'A-Z' 'a-z' | sed -E 's/^(a person|someone|the person) //' | tr -cs 'a-z0-9' ' ')
+    slug=$(printf '%02d-%s' $((i + 1)) "$(echo $words | cut -d' ' -f1-6 | tr ' ' '-')")
+    dir="$STAGE/$slug"
+    echo -e "\n# [$((i + 1))/$n] $prompt" >>"$PIPELINE"
+    also mkdir -p "$dir"
+    echo "demo: [$((i + 1))/$n] \"$prompt\"" >&2
+    echo "demo:   text → part texts → part latents → pose (partparse | motiongen | fuse)" >&2
+    pipe "$slug/text_to_pose" "$T/partparse/partparse" "$prompt" -o - -q -- \
+        "$T/motiongen/motiongen" - --samples "$SAMPLES" --seed $((SEED + i)) -o - -q -- \
+        "$T/fuse/fuse" - --seed $((SEED + i)) -o "$dir/pose.npz" -q
+    object=$("$PY" -c 'import sys, numpy as np; d = np.load(sys.argv[1]); print(str(d["object"]) if "object" in d.files else "")' "$dir/pose.npz")
+    echo "demo:   pose → $COUNT surface Gaussians bound to the body (smpl2gs)" >&2
+    run "$slug/smpl2gs" "$T/smpl2gs/smpl2gs" "$dir/pose.npz" --index 0 --mode surface --count "$COUNT" \
+        --seed "$SEED" -o "$dir/human.ply" --mesh-out "$dir/body.ply" -q
+    echo "demo:   refine the appearance, $ITERS iterations (sdsrefine, $GUIDE_NAME)" >&2
+    run "$slug/sdsrefine" "$T/sdsrefine/sdsrefine" "$dir/human.ply" --parts "$dir/pose.npz" "${GUIDE[@]}" \
+        --iters "$ITERS" --size "$SIZE" --seed "$SEED" -o "$dir/refined.ply"
+    echo "demo:   turntable views (gsrender)" >&2
+    run "$slug/gsrender" "$T/gsrender/gsrender" "$dir/refined.ply" -o "$dir/views" --orbit 8 --elevation 10 \
+        --radius 2.6 --size "$SIZE" --bg 1,1,1 --no-exr -q
+    also "$PY" "$ROOT/scripts/png_grid.py" "$dir/turntable.png" 8 "$dir"/views/000[0-7].png
+    held=()
+    if [[ -n "$object" ]]; then
+        mesh="$ROOT/data/objects/$object.ply"
+        if [[ -r "$mesh" ]]; then
+            if [[ -z "${OBJECT_PLY[$object]:-}" ]]; then
+                echo "demo:   the held object: data/objects/$object.ply → Gaussians (mesh2gs)" >&2
+                also mkdir -p "$STAGE/objects"
+                run "objects/$object" "$T/mesh2gs/mesh2gs" "$mesh" -o "$STAGE/objects/$object.ply" --seed "$SEED" -q
+                OBJECT_PLY[$object]="$STAGE/objects/$object.ply"
+            fi
+            held=(--object "${OBJECT_PLY[$object]}" --parts "$dir/pose.npz")
+        else
+            echo "demo:   (no mesh for the object \"$object\" in data/objects/: animated without it)" >&2
+        fi
+    fi
+    echo "demo:   animate: relaxed → the pose → relaxed${held:+, holding the $object} (animate)" >&2
+    run "$slug/animate" "$T/animate/animate" "$dir/refined.ply" -o "$dir/frames" --pose "$dir/pose.npz" --index 0 \
+        "${held[@]}" --size "$SIZE" --fps "$FPS" --orbit 60 --azimuth -30 --elevation 10 --radius 2.6 --bg 1,1,1 \
+        --video "$dir/clip.mp4" --export-npz "$dir/seq.npz" -q
+    extra=()
+    if [[ -n "${GUIDANCE_URL:-}" ]]; then
+        run "$slug/clip" "$T/evalfid/evalfid" clip --clip-server "$GUIDANCE_URL" --ply "$dir/refined.ply" \
+            --prompt "$prompt" -o "$dir/clip.json" -q
+    fi
+    if [[ ${#held[@]} -gt 0 ]]; then
+        run "$slug/penetration" "$T/evalfid/evalfid" penetration "$dir/frames/penetration.json" \
+            -o "$dir/penetration.json" -q
+    fi
+    echo -e "$slug\t$prompt" >>"$MANIFEST"
+done
+
+echo "demo: metrics over all prompts' samples vs the corpus test split (evalfid)" >&2
+echo -e "\n# all prompts' samples against the corpus" >>"$PIPELINE"
+poses=()
+while IFS=$'\t' read -r slug _; do poses+=("$STAGE/$slug/pose.npz"); done <"$MANIFEST"
+also "$PY" "$ROOT/scripts/demo_report.py" --concat-poses "$STAGE/generated_poses.npz" "${poses[@]}"
+run metrics "$T/evalfid/evalfid" --real "$STAGE/corpus_test.npz" --gen "$STAGE/generated_poses.npz" --parts \
+    -o "$STAGE/evalfid.json" --plot "$STAGE/part_fid.png" -q
+
+TOTAL_MS=$((($(date +%s%N) - START) / 1000000))
+"$PY" "$ROOT/scripts/demo_report.py" "$STAGE" --guide "$GUIDE_NAME" --iters "$ITERS" --count "$COUNT" \
+    --samples "$SAMPLES" --size "$SIZE" --seed "$SEED" --total-ms "$TOTAL_MS"
+rm -f "$MANIFEST"
+chmod +x "$PIPELINE"
+rm -rf "$OUT"
+mv "$STAGE" "$OUT"
+trap - EXIT
+echo "demo: done in $((TOTAL_MS / 1000)) s: open $OUT/index.html (PLYs, turntables, videos, metrics.json, pipeline.sh)" >&2
