@@ -131,7 +131,7 @@ void FrameRenderer::DrawMesh(const splat::Camera& camera, const MeshOverlay& mes
     gl_.Enable(GL_BLEND);
     gl_.BlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
     gl_.PolygonMode(GL_FRONT_AND_BACK, GL_LINE);
-    gl_.Color4f(1.0f, 1.0f, 1.0f, 0.45f);
+    gl_.Color4f(1.0f, 1.0f, 1.0f, 0.3f);
     gl_.DrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, mesh.faces->data());
     gl_.PolygonMode(GL_FRONT_AND_BACK, GL_FILL);
     gl_.Color4f(1.0f, 1.0f, 1.0f, 1.0f);

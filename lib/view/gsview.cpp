@@ -415,6 +415,8 @@ GsviewResult RunGsview(const GsviewOptions& o) {
         throw UsageError("--frame " + std::to_string(o.frame) + " is past the last frame (" +
                          std::to_string(scene.num_frames() - 1) + ")");
     }
+    // As animate: the look-at is the first frame's centre, so the camera stays put while the body moves.
+    const Eigen::Vector3d first_centre = scene.BoxCentre();
     scene.SetFrame(o.frame);
     if (o.show_mesh && !scene.has_mesh()) cli::Warn("no body mesh: " + scene.mesh_note());
     if (o.part_colours && !scene.has_parts()) cli::Warn("no part colours: the PLY has no 'part' property");
@@ -423,7 +425,7 @@ GsviewResult RunGsview(const GsviewOptions& o) {
     v.azimuth = o.azimuth;
     v.elevation = o.elevation;
     v.radius = o.radius;
-    v.look_at = o.has_look_at ? o.look_at : scene.BoxCentre();
+    v.look_at = o.has_look_at ? o.look_at : first_centre;
     v.mesh = o.show_mesh && scene.has_mesh();
     v.parts = o.part_colours && scene.has_parts();
     v.playing = !o.paused;

@@ -20,7 +20,7 @@ struct GsviewOptions {
     int width = 1024, height = 1024;
 
     // The orbit camera as gsrender's (DESIGN.md §3): azimuth 0 in front (+Z), positive toward the body's
-    // left (+X), elevation positive above, looking at the bounding-box centre of the first frame shown.
+    // left (+X), elevation positive above, looking at the bounding-box centre of the first animation frame.
     double azimuth = 0, elevation = 15, radius = 4, fov = 40;
     bool has_look_at = false;
     Eigen::Vector3d look_at = Eigen::Vector3d::Zero();
