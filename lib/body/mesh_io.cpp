@@ -59,10 +59,14 @@ TriangleMesh ReadTriangleMesh(const std::string& path) {
         throw InputError(path, "", "unknown mesh format '" + ext + "', expected .obj, .off, .stl or .ply");
     }
     Mesh mesh;
-    mesh.request_vertex_colors();
-    mesh.request_face_colors();
-    // Asked for; read_mesh leaves set only what the file had.
-    OpenMesh::IO::Options opt = OpenMesh::IO::Options::VertexColor | OpenMesh::IO::Options::FaceColor;
+    OpenMesh::IO::Options opt;
+    // Colours asked for; read_mesh leaves set only what the file had. Not for STL: the format has no standard
+    // colour, and OpenMesh's STL reader keeps the flags while leaving the colours uninitialised.
+    if (ext != ".stl") {
+        mesh.request_vertex_colors();
+        mesh.request_face_colors();
+        opt = OpenMesh::IO::Options::VertexColor | OpenMesh::IO::Options::FaceColor;
+    }
     // OpenMesh reports failures on its own log streams; keep stderr to our one line.
     omerr().disable();
     omlog().disable();

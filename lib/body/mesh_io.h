@@ -24,9 +24,10 @@ struct TriangleMesh {
     RowMatrixX3d face_colors;
 };
 
-// Reads OBJ, OFF, STL (ascii or binary) or PLY by extension; polygons are triangulated as fans, colours read
-// where the format has them. Throws InputError naming the file when it cannot be read, holds no triangle,
-// or has non-finite coordinates.
+// Reads OBJ, OFF, STL (ascii or binary) or PLY by extension; polygons are triangulated as fans. Colours are
+// read where the format has them (OBJ `v x y z r g b`, COFF, PLY red/green/blue on vertices or faces; never
+// STL). Throws InputError naming the file when it cannot be read, holds no triangle, or has non-finite
+// coordinates.
 TriangleMesh ReadTriangleMesh(const std::string& path);
 
 }  // namespace gh::body

@@ -50,3 +50,4 @@ set_tests_properties(cli_reproduce_Reproduce.test_quick_report cli_reproduce_Rep
 set_tests_properties(cli_reproduce_Reproduce.test_quick_report PROPERTIES COST 1000)
 gh_add_cli_tests(gsview gsview_cli_test.py
                  BINARIES $<TARGET_FILE:gsview> $<TARGET_FILE:gsrender> $<TARGET_FILE:smpl2gs> TIMEOUT 300)
+gh_add_cli_tests(mesh2gs mesh2gs_cli_test.py BINARIES $<TARGET_FILE:mesh2gs> TIMEOUT 120)
