@@ -1,8 +1,12 @@
 #include "view/frame_renderer.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
+#include <set>
+#include <utility>
 
 namespace gh::view {
 namespace {
@@ -52,13 +56,21 @@ FrameTiming FrameRenderer::Draw(const splat::GaussianView& gaussians, const spla
     const auto t1 = Clock::now();
 
     const int w = camera.width, h = camera.height;
-    rgb8_.resize(static_cast<size_t>(w) * h * 3);
-    tbb::parallel_for(0, h, [&](int y) {
-        const float* src = out_.rgb.data() + static_cast<size_t>(y) * w * 3;
-        uint8_t* dst = rgb8_.data() + static_cast<size_t>(y) * w * 3;
-        for (int i = 0; i < 3 * w; ++i) dst[i] = Byte(src[i]);
+    // BGRA bytes: the layout Mesa's textures keep, so glTexSubImage2D is a copy rather than a conversion.
+    bgra8_.resize(static_cast<size_t>(w) * h * 4);
+    tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y < rows.end(); ++y) {
+            const float* src = out_.rgb.data() + static_cast<size_t>(y) * w * 3;
+            uint8_t* dst = bgra8_.data() + static_cast<size_t>(y) * w * 4;
+            for (int x = 0; x < w; ++x, src += 3, dst += 4) {
+                dst[0] = Byte(src[2]);
+                dst[1] = Byte(src[1]);
+                dst[2] = Byte(src[0]);
+                dst[3] = 255;
+            }
+        }
     });
-    gl_.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    gl_.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
     if (texture_ == 0) gl_.GenTextures(1, &texture_);
     gl_.BindTexture(GL_TEXTURE_2D, texture_);
     if (w != tex_width_ || h != tex_height_) {
@@ -67,11 +79,12 @@ FrameTiming FrameRenderer::Draw(const splat::GaussianView& gaussians, const spla
         gl_.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
         gl_.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
         gl_.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-        gl_.TexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, w, h, 0, GL_RGB, GL_UNSIGNED_BYTE, rgb8_.data());
+        gl_.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_BGRA, GL_UNSIGNED_INT_8_8_8_8_REV,
+                       bgra8_.data());
         tex_width_ = w;
         tex_height_ = h;
     } else {
-        gl_.TexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, rgb8_.data());
+        gl_.TexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_BGRA, GL_UNSIGNED_INT_8_8_8_8_REV, bgra8_.data());
     }
     const auto t2 = Clock::now();
 
@@ -119,6 +132,21 @@ void FrameRenderer::DrawMesh(const splat::Camera& camera, const MeshOverlay& mes
     gl_.EnableClientState(GL_VERTEX_ARRAY);
     gl_.VertexPointer(3, GL_FLOAT, 0, mesh.vertices->data());
     const GLsizei count = static_cast<GLsizei>(mesh.faces->size());
+    if (edges_faces_ != mesh.faces || edges_.empty()) {  // each edge once (PolygonMode LINE draws it twice)
+        std::vector<std::pair<uint32_t, uint32_t>> e;
+        e.reserve(mesh.faces->size());
+        for (size_t f = 0; f + 2 < mesh.faces->size(); f += 3) {
+            for (int k = 0; k < 3; ++k) {
+                const uint32_t a = (*mesh.faces)[f + k], b = (*mesh.faces)[f + (k + 1) % 3];
+                e.emplace_back(std::min(a, b), std::max(a, b));
+            }
+        }
+        std::sort(e.begin(), e.end());
+        e.erase(std::unique(e.begin(), e.end()), e.end());
+        edges_.clear();
+        for (const auto& [a, b] : e) edges_.insert(edges_.end(), {a, b});
+        edges_faces_ = mesh.faces;
+    }
     // Hidden-line wireframe: the filled mesh into the depth buffer only (pushed back a little), then its
     // edges where they are in front.
     gl_.ColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
@@ -130,10 +158,8 @@ void FrameRenderer::DrawMesh(const splat::Camera& camera, const MeshOverlay& mes
     gl_.DepthMask(GL_FALSE);
     gl_.Enable(GL_BLEND);
     gl_.BlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-    gl_.PolygonMode(GL_FRONT_AND_BACK, GL_LINE);
     gl_.Color4f(1.0f, 1.0f, 1.0f, 0.3f);
-    gl_.DrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, mesh.faces->data());
-    gl_.PolygonMode(GL_FRONT_AND_BACK, GL_FILL);
+    gl_.DrawElements(GL_LINES, static_cast<GLsizei>(edges_.size()), GL_UNSIGNED_INT, edges_.data());
     gl_.Color4f(1.0f, 1.0f, 1.0f, 1.0f);
     gl_.Disable(GL_BLEND);
     gl_.DepthMask(GL_TRUE);

@@ -45,8 +45,10 @@ class FrameRenderer {
     const GlApi& gl_;
     GLuint texture_ = 0;
     int tex_width_ = 0, tex_height_ = 0;
-    splat::RenderOutput out_;    // reused every frame
-    std::vector<uint8_t> rgb8_;  // texture upload buffer
+    splat::RenderOutput out_;                             // reused every frame
+    std::vector<uint8_t> bgra8_;                          // texture upload buffer
+    std::vector<uint32_t> edges_;                         // the mesh's unique edges, pairs of vertex indices
+    const std::vector<uint32_t>* edges_faces_ = nullptr;  // the faces edges_ came from
 };
 
 // OpenGL matrices (column-major) equivalent to an OpenCV camera: the model-view flips y and z of
