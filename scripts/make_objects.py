@@ -32,9 +32,10 @@ class Mesh:
         self.f.append(np.asarray(faces, np.int64).reshape(-1, 3) + self.n)
         self.n += len(verts)
 
-    def loft(self, rings, colors, cap0=True, cap1=True):
+    def loft(self, rings, colors, cap0=True, cap1=True, apex=None, apex_color=None):
         """Connects closed rings (R, K, 3) of K points, counter-clockwise seen from the +axis end, into a tube;
-        caps close the ends with a centre vertex. colors: one RGB per ring."""
+        caps close the ends with a centre vertex, or `apex` (a point) closes the last end as a cone.
+        colors: one RGB per ring."""
         rings = np.asarray(rings, np.float64)
         R, K, _ = rings.shape
         verts = rings.reshape(-1, 3)
@@ -51,10 +52,10 @@ class Mesh:
             extra_v.append(rings[0].mean(0))
             extra_c.append(colors[0])
             faces += [(centre, (k + 1) % K, k) for k in range(K)]
-        if cap1:
+        if cap1 or apex is not None:
             centre = R * K + len(extra_v)
-            extra_v.append(rings[-1].mean(0))
-            extra_c.append(colors[-1])
+            extra_v.append(rings[-1].mean(0) if apex is None else apex)
+            extra_c.append(colors[-1] if apex is None else apex_color)
             base = (R - 1) * K
             faces += [(centre, base + k, base + (k + 1) % K) for k in range(K)]
         if extra_v:
@@ -139,17 +140,7 @@ def sword():
                       (-0.5 * w, y, -0.6 * d), (0, y, -d), (0.5 * w, y, -0.6 * d)])
         cols.append(mix(STEEL, STEEL_EDGE, 0.25 * t))
     rings = np.asarray(rings)[:, ::-1]  # counter-clockwise seen from +Y
-    tip = np.array([0.0, 0.78, 0.0])
-    m.loft(rings, cols, cap0=True, cap1=False)
-    K = rings.shape[1]
-    base = m.n - K - 1  # the last ring (the loft's vertices end with the cap0 centre)
-    last = base + np.arange(K)
-    verts = np.vstack([m.v[-1], tip[None]])
-    m.v[-1] = verts
-    m.c[-1] = np.vstack([m.c[-1], np.asarray(STEEL_EDGE)[None]])
-    tip_id = m.n
-    m.f[-1] = np.vstack([m.f[-1], [(last[k], last[(k + 1) % K], tip_id) for k in range(K)]])
-    m.n += 1
+    m.loft(rings, cols, cap1=False, apex=(0.0, 0.78, 0.0), apex_color=STEEL_EDGE)
     return m
 
 
