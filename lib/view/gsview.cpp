@@ -288,7 +288,27 @@ GsviewResult RunWindow(const GsviewOptions& o, ViewScene& scene, ViewState v) {
     auto last = Clock::now(), title_time = last;
     const auto start = last;
     const double az0 = v.azimuth;
+    double recent_ms = 0;  // wall time of the recent frames, draw to swap
+    // FPS in the title: the rate of the frames drawn lately, from their own draw-to-swap time, so an idle
+    // window (which draws only when something changes) still shows what a frame costs.
+    auto update_title = [&] {
+        if (recent.n == 0 || Seconds(title_time, Clock::now()) < 0.5) return;
+        char title[512];
+        std::snprintf(
+            title, sizeof(title),
+            "gsview %s - %lld Gaussians - %.1f FPS (%.1f ms/frame, splat %.1f) - frame %lld/%lld%s%s%s",
+            name.c_str(), static_cast<long long>(scene.num_gaussians()), 1000.0 * recent.n / recent_ms,
+            recent_ms / recent.n, recent.Mean().splat_ms, static_cast<long long>(scene.frame() + 1),
+            static_cast<long long>(frames), v.playing || frames == 1 ? "" : " [paused]",
+            v.mesh ? " [mesh]" : "", v.parts ? " [parts]" : "");
+        glfwSetWindowTitle(window.handle, title);
+        cli::Verbose(title);
+        recent = TimingSum();
+        recent_ms = 0;
+        title_time = Clock::now();
+    };
     while (!glfwWindowShouldClose(window.handle)) {
+        update_title();
         const bool animate = v.playing && frames > 1;
         if (in.dirty || animate || timed) {
             glfwPollEvents();
@@ -315,6 +335,7 @@ GsviewResult RunWindow(const GsviewOptions& o, ViewScene& scene, ViewState v) {
         int fw = 0, fh = 0;
         glfwGetFramebufferSize(window.handle, &fw, &fh);
         if (fw < 1 || fh < 1) continue;  // minimised
+        const auto draw_start = Clock::now();
         const FrameTiming t = renderer.Draw(scene.Gaussians(v.parts), CameraOf(v, o.fov, fw, fh), ropt,
                                             v.mesh ? &mesh : nullptr);
         const bool last_frame = o.exit_after > 0 && total.n + 1 >= o.exit_after;
@@ -323,22 +344,8 @@ GsviewResult RunWindow(const GsviewOptions& o, ViewScene& scene, ViewState v) {
         glfwSwapBuffers(window.handle);
         total.Add(t);
         recent.Add(t);
+        recent_ms += 1000.0 * Seconds(draw_start, Clock::now());
 
-        const double since = Seconds(title_time, Clock::now());
-        if (since >= 0.5) {
-            char title[512];
-            const FrameTiming m = recent.Mean();
-            std::snprintf(title, sizeof(title),
-                          "gsview %s - %lld Gaussians - %.1f FPS (splat %.1f ms) - frame %lld/%lld%s%s%s",
-                          name.c_str(), static_cast<long long>(scene.num_gaussians()), recent.n / since,
-                          m.splat_ms, static_cast<long long>(scene.frame() + 1),
-                          static_cast<long long>(frames), v.playing || frames == 1 ? "" : " [paused]",
-                          v.mesh ? " [mesh]" : "", v.parts ? " [parts]" : "");
-            glfwSetWindowTitle(window.handle, title);
-            cli::Verbose(title);
-            recent = TimingSum();
-            title_time = Clock::now();
-        }
         if (o.benchmark > 0 && total.n >= o.benchmark) break;
         if (o.exit_after > 0 && total.n >= o.exit_after) {
             if (!o.screenshot.empty()) {
