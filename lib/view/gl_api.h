@@ -16,10 +16,11 @@ namespace gh::view {
 // clang-format off
 #define GH_VIEW_GL_FUNCTIONS(X) \
     X(GetError) X(GetString) X(Viewport) X(ClearColor) X(ClearDepth) X(Clear) X(Enable) X(Disable) \
-    X(Finish) X(GenTextures) X(DeleteTextures) X(BindTexture) X(TexParameteri) X(TexImage2D) X(TexSubImage2D) X(PixelStorei) \
-    X(TexEnvi) X(Begin) X(End) X(TexCoord2f) X(Vertex2f) X(Color4f) X(MatrixMode) X(LoadIdentity) \
-    X(LoadMatrixd) X(ReadBuffer) X(ReadPixels) X(DepthFunc) X(DepthMask) X(ColorMask) X(PolygonMode) X(PolygonOffset) \
-    X(LineWidth) X(BlendFunc) X(EnableClientState) X(DisableClientState) X(VertexPointer) X(DrawElements)
+    X(Finish) X(GenTextures) X(DeleteTextures) X(BindTexture) X(TexParameteri) X(TexImage2D) \
+    X(TexSubImage2D) X(PixelStorei) X(TexEnvi) X(Begin) X(End) X(TexCoord2f) X(Vertex2f) X(Color4f) \
+    X(MatrixMode) X(LoadIdentity) X(LoadMatrixd) X(ReadBuffer) X(ReadPixels) X(DepthFunc) X(DepthMask) \
+    X(ColorMask) X(PolygonMode) X(PolygonOffset) X(LineWidth) X(BlendFunc) X(EnableClientState) \
+    X(DisableClientState) X(VertexPointer) X(DrawElements)
 // clang-format on
 
 struct GlApi {
