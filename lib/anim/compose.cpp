@@ -237,7 +237,16 @@ HeldObject::HeldObject(const io::GaussianCloud& object, const std::string& objec
     }
     if (!(on > 0)) throw Error("no Gaussian of the human lies on the contact region '" + o.contact + "'");
     t /= on;
-    t += o.offset;
+    // The contact region's rotation from the rest pose to the source pose: R and the offset are given in its
+    // rest frame (header).
+    Eigen::Matrix3d frame = Eigen::Matrix3d::Identity();
+    if (!o.world_frame) {
+        Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+        for (int v = 0; v < rig.num_vertices(); ++v)
+            if (contact_mask[v]) sum += PolarRotation(source.vertex[v].leftCols<3>());
+        if (sum.squaredNorm() > 0) frame = PolarRotation(sum);
+    }
+    t += frame * o.offset;
     // S: the object's largest extent set to --object-size, or to a multiple of the contact region's.
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
     for (int64_t i = 0; i < object.size(); ++i) {
@@ -254,7 +263,7 @@ HeldObject::HeldObject(const io::GaussianCloud& object, const std::string& objec
         chi = chi.cwiseMax(Vertex(source.vertices, v));
     }
     const double scale = o.size > 0 ? o.size / extent : o.size_to_contact * (chi - clo).maxCoeff() / extent;
-    const Eigen::Matrix3d r = EulerDeg(o.rotation_deg);
+    const Eigen::Matrix3d r = frame * EulerDeg(o.rotation_deg);
     const Eigen::Quaternionf qr(r.cast<float>());
     ShRotation shr;
     MakeShRotation(r, object.sh_degree, &shr);

@@ -2,6 +2,10 @@
 //   • Placement (Eq. 12): T = the centroid of the human Gaussians of the contact region (the body model's
 //     part / sub labels stand in for AvatarGO's Lang-SAM mask), S from --object-size or from the object's
 //     bounding box relative to the contact region's, R from --object-rotation: x' = T + S·R·(x − c_object).
+//     R and the offset added to T are given in the contact region's frame at the rest pose (SMPL's zero pose,
+//     the T-pose) and carried to the PLY's source pose by the region's rotation there (the chordal mean of
+//     its vertices' LBS rotations), so one set of flags holds an object the same way whatever pose the PLY
+//     was made in; `world_frame` takes them as world axes instead (the same for a PLY made at rest).
 //   • Plain motion (Eq. 14): each object Gaussian's nearest canonical body vertex v gives the transform
 //     M_i = A_v(t)·A_v(source)⁻¹; the object follows their rigid average — the chordal mean rotation (the
 //     SO(3) projection of Σ R_i, R_i the polar factors) and the translation that carries the mean point.
@@ -58,6 +62,7 @@ struct ComposeOptions {
     double size_to_contact = 1.5;  // … to the contact region's largest extent
     Eigen::Vector3d rotation_deg = Eigen::Vector3d::Zero();  // R = Rz·Ry·Rx, degrees
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();        // added to T, metres
+    bool world_frame = false;  // rotation and offset in world axes, not the contact region's rest frame
     bool optimise = true;
     double w_ca = 1.0, w_pen = 300.0, w_smooth = 3.0;
     double margin = 0.005;  // metres kept between the object centres and the body surface

@@ -140,5 +140,55 @@ TEST(HeldObject, OptimisationKeepsAHeldBoxOutOfTheBody) {
     EXPECT_LT(optimised.contact_distance, 0.01);  // and within 1 cm of the hand
 }
 
+// --object-rotation / --object-offset are in the hand's rest frame: an object held by a PLY made in a
+// raised-arm pose sits in the hand as it does for a PLY made at rest, carried by the hand's motion (world
+// axes would not).
+TEST(HeldObject, FlagsHoldTheObjectTheSameWayInAnyPose) {
+    const body::BodyModel& m = DefaultModel();
+    const BodyRig rig(m, {});
+    std::vector<uint8_t> mask;
+    ASSERT_TRUE(ContactRegion(m, "right_hand", &mask));
+    const auto place = [&](const body::BodyPose& pose, bool world_frame) {
+        const body::PosedBody posed = body::PoseBody(m, pose);
+        const Eigen::Vector3d center = posed.vertices.colwise().mean().transpose();
+        const io::GaussianCloud human = body::BodyToGaussians(
+            m, posed.vertices.rowwise() - center.transpose(), body::BodyGaussianOptions{});
+        const GaussianSkinner skinner(rig, human, pose, center, SkinningMode::kAuto, true, "human");
+        RigFrame src;
+        rig.Pose(pose, &src);
+        ComposeOptions o;
+        o.contact = "right_hand";
+        o.size = 0.3;
+        o.rotation_deg = Eigen::Vector3d(90, 0, 30);
+        o.offset = Eigen::Vector3d(-0.05, 0, 0.1);
+        o.world_frame = world_frame;
+        const HeldObject obj(MakeBox(3), "box", rig, src, center, human.means, skinner.anchor_vertex(), mask,
+                             o);
+        Eigen::MatrixX3d world(obj.size(), 3);
+        for (int64_t i = 0; i < obj.size(); ++i)
+            for (int k = 0; k < 3; ++k) world(i, k) = obj.placed().means[3 * i + k] + center[k];
+        return std::make_pair(world, src.joints[21]);  // 21: the right wrist
+    };
+    body::BodyPose raised;
+    raised.axis_angle[3 * 17 + 2] = 1.1;   // right shoulder up
+    raised.axis_angle[3 * 19 + 1] = 0.9;   // right elbow bent
+    raised.axis_angle[3 * 21 + 0] = -0.5;  // right wrist turned
+    const auto [at_rest, rest_wrist] = place(body::BodyPose{}, false);
+    const auto [held, wrist] = place(raised, false);
+    const auto [world_axes, unused] = place(raised, true);
+    // Rest → raised for the hand: the wrist joint's transform (the rest pose's is the identity).
+    ASSERT_LT((rest_wrist.leftCols<3>() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+    const Eigen::Matrix3d R = wrist.leftCols<3>();
+    const Eigen::MatrixX3d carried = (at_rest * R.transpose()).rowwise() + wrist.col(3).transpose();
+    const double off = (held - carried).rowwise().norm().maxCoeff();
+    const double off_world = (world_axes - carried).rowwise().norm().maxCoeff();
+    std::printf(
+        "object placed in a raised-arm PLY vs the rest placement carried by the wrist: %.1f mm "
+        "(world axes: %.0f mm)\n",
+        1000 * off, 1000 * off_world);
+    EXPECT_LT(off, 0.012);       // LBS blends the hand's vertices: not exactly the wrist's rigid motion
+    EXPECT_GT(off_world, 0.08);  // the old world-axis placement turns the box away from the hand
+}
+
 }  // namespace
 }  // namespace gh::anim

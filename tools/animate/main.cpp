@@ -91,6 +91,9 @@ int main(int argc, char** argv) {
         ->delimiter(',')
         ->expected(3)
         ->type_name("X,Y,Z");
+    app.add_flag("--object-world-frame", o.compose.world_frame,
+                 "--object-rotation/--object-offset in world axes (default: the contact region's frame at "
+                 "the rest T-pose, carried to the PLY's pose)");
     app.add_option("--penetration-weight", o.compose.w_pen, "Weight of the non-penetration term")
         ->capture_default_str();
     app.add_option("--correspondence-weight", o.compose.w_ca, "Weight of the correspondence term")
