@@ -37,7 +37,7 @@ if [[ "${DEMO_QUICK:-0}" == 1 ]]; then
     ITERS=${DEMO_ITERS:-40} COUNT=${DEMO_COUNT:-8000} SAMPLES=${DEMO_SAMPLES:-4} SIZE=${DEMO_SIZE:-128}
     FPS=12 REAL=500
 else
-    ITERS=${DEMO_ITERS:-300} COUNT=${DEMO_COUNT:-30000} SAMPLES=${DEMO_SAMPLES:-8} SIZE=${DEMO_SIZE:-256}
+    ITERS=${DEMO_ITERS:-200} COUNT=${DEMO_COUNT:-30000} SAMPLES=${DEMO_SAMPLES:-8} SIZE=${DEMO_SIZE:-256}
     FPS=24 REAL=2000
 fi
 SEED=${DEMO_SEED:-0}
@@ -156,7 +156,7 @@ for i in "${!PROMPTS[@]}"; do
     pipe "$slug/text_to_pose" "$T/partparse/partparse" "$prompt" -o - -q -- \
         "$T/motiongen/motiongen" - --samples "$SAMPLES" --seed $((SEED + i)) -o - -q -- \
         "$T/fuse/fuse" - --seed $((SEED + i)) -o "$dir/pose.npz" -q
-    object=$("$PY" -c 'import sys, numpy as np; d = np.load(sys.argv[1]); print(str(d["object"]) if "object" in d.files else "")' "$dir/pose.npz")
+    read -r object contact < <("$PY" -c 'import sys, numpy as np; d = np.load(sys.argv[1]); g = lambda k: str(d[k]) if k in d.files else ""; print(g("object"), g("contact_part").replace(" ", "_"))' "$dir/pose.npz")
     echo "demo:   pose → $COUNT surface Gaussians bound to the body (smpl2gs)" >&2
     run "$slug/smpl2gs" "$T/smpl2gs/smpl2gs" "$dir/pose.npz" --index 0 --mode surface --count "$COUNT" \
         --seed "$SEED" -o "$dir/human.ply" --mesh-out "$dir/body.ply" -q
@@ -177,7 +177,9 @@ for i in "${!PROMPTS[@]}"; do
                 run "objects/$object" "$T/mesh2gs/mesh2gs" "$mesh" -o "$STAGE/objects/$object.ply" --seed "$SEED" -q
                 OBJECT_PLY[$object]="$STAGE/objects/$object.ply"
             fi
-            held=(--object "${OBJECT_PLY[$object]}" --parts "$dir/pose.npz")
+            mapfile -t flags < <("$PY" "$ROOT/scripts/demo_report.py" --object-flags "$ROOT/data/objects/objects.json" \
+                "$object" "$contact")
+            held=(--object "${OBJECT_PLY[$object]}" --parts "$dir/pose.npz" "${flags[@]}")
         else
             echo "demo:   (no mesh for the object \"$object\" in data/objects/: animated without it)" >&2
         fi

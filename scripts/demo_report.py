@@ -3,6 +3,7 @@
 
     demo_report.py DEMO_DIR --guide NAME --iters N --count N --samples N --size N --seed N --total-ms MS
     demo_report.py --concat-poses OUT.npz POSE.npz...     (the `poses` of several files as one, for evalfid)
+    demo_report.py --object-flags TABLE.json NAME CONTACT  (animate's flags for a shipped object, a word a line)
 
 Reads DEMO_DIR/manifest.tsv (slug, prompt per line) and, per prompt, pose.npz (the upstream keys every tool
 carries: prompt, text, appearance, part texts, object), refined.ply's header, frames/, penetration.json and
@@ -74,9 +75,23 @@ def concat_poses(out, paths):
     np.savez(out, poses=np.concatenate(poses).astype(np.float32))
 
 
+def object_flags(table, name, contact):
+    """animate's placement flags for a shipped object (data/objects/objects.json), one word a line."""
+    t = json.load(open(table))
+    if name not in t:
+        return
+    e = dict(t[name])
+    e.update(e.get("left_hand", {}) if "left" in contact else {})
+    print("--object-size\n%g" % e["size"])
+    print("--object-rotation\n" + ",".join("%g" % v for v in e["rotation"]))
+    print("--object-offset\n" + ",".join("%g" % v for v in e["offset"]))
+
+
 def main():
     if len(sys.argv) > 2 and sys.argv[1] == "--concat-poses":
         return concat_poses(sys.argv[2], sys.argv[3:])
+    if len(sys.argv) == 5 and sys.argv[1] == "--object-flags":
+        return object_flags(*sys.argv[2:])
     ap = argparse.ArgumentParser()
     ap.add_argument("dir")
     for k in ("guide",):

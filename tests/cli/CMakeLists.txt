@@ -50,4 +50,9 @@ set_tests_properties(cli_reproduce_Reproduce.test_quick_report cli_reproduce_Rep
 set_tests_properties(cli_reproduce_Reproduce.test_quick_report PROPERTIES COST 1000)
 gh_add_cli_tests(gsview gsview_cli_test.py
                  BINARIES $<TARGET_FILE:gsview> $<TARGET_FILE:gsrender> $<TARGET_FILE:smpl2gs> TIMEOUT 300)
+# make demo reduced (scripts/demo.sh with DEMO_QUICK=1: the knight and his sword, text to video, ~15 s a case):
+# every tool of the pipeline, so it depends on them all being built.
+gh_add_cli_tests(demo demo_test.py BINARIES ${PROJECT_BINARY_DIR} TIMEOUT 600)
+set_tests_properties(cli_demo_Demo.test_quick_demo_artefacts cli_demo_Demo.test_index_loads_in_headless_chromium
+                     PROPERTIES LABELS "demo;slow" COST 500)
 gh_add_cli_tests(mesh2gs mesh2gs_cli_test.py BINARIES $<TARGET_FILE:mesh2gs> TIMEOUT 120)
