@@ -18,6 +18,8 @@
 set -euo pipefail
 BUILD=$(cd "${1:-build}" && pwd)
 OUT=${2:-out/demo}
+mkdir -p "$(dirname "$OUT")"
+OUT="$(cd "$(dirname "$OUT")" && pwd)/$(basename "$OUT")"
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PY="$ROOT/.venv/bin/python"
 export GH_DATA_DIR="$ROOT/data"
@@ -73,7 +75,11 @@ fi
 # the previous demo as it was.
 mkdir -p "$(dirname "$OUT")"
 STAGE=$(mktemp -d "$(dirname "$OUT")/.demo.XXXXXX")
+STAGE=$(cd "$STAGE" && pwd)
 trap 'rm -rf "$STAGE"' EXIT
+# Every tool runs inside the demo folder (each prompt's in its own), with relative file names: the PLYs'
+# `pose` comments then name the pose.npz beside them, wherever the folder is moved.
+cd "$STAGE"
 START=$(date +%s%N)
 PIPELINE="$STAGE/pipeline.sh"
 {
@@ -148,55 +154,57 @@ for i in "${!PROMPTS[@]}"; do
     # 01-raises-both-arms: the number, then up to six words of the prompt without its subject
     words=$(echo "$prompt" | tr 'A-Z' 'a-z' | sed -E 's/^(a person|someone|the person) //' | tr -cs 'a-z0-9' ' ')
     slug=$(printf '%02d-%s' $((i + 1)) "$(echo $words | cut -d' ' -f1-6 | tr ' ' '-')")
-    dir="$STAGE/$slug"
     echo -e "\n# [$((i + 1))/$n] $prompt" >>"$PIPELINE"
-    also mkdir -p "$dir"
+    also mkdir -p "$slug"
+    also cd "$slug"
     echo "demo: [$((i + 1))/$n] \"$prompt\"" >&2
     echo "demo:   text → part texts → part latents → pose (partparse | motiongen | fuse)" >&2
     pipe "$slug/text_to_pose" "$T/partparse/partparse" "$prompt" -o - -q -- \
         "$T/motiongen/motiongen" - --samples "$SAMPLES" --seed $((SEED + i)) -o - -q -- \
-        "$T/fuse/fuse" - --seed $((SEED + i)) -o "$dir/pose.npz" -q
-    read -r object contact < <("$PY" -c 'import sys, numpy as np; d = np.load(sys.argv[1]); g = lambda k: str(d[k]) if k in d.files else ""; print(g("object"), g("contact_part").replace(" ", "_"))' "$dir/pose.npz")
+        "$T/fuse/fuse" - --seed $((SEED + i)) -o "pose.npz" -q
+    # The held object and the hand, as partparse found them ("… raises a sword with the right hand").
+    IFS=$'\t' read -r object contact < <("$PY" -c 'import sys, numpy as np; d = np.load(sys.argv[1]);
+g = lambda k: str(d[k]) if k in d.files else ""; print(g("object") + "\t" + g("contact_part").replace(" ", "_"))' pose.npz)
     echo "demo:   pose → $COUNT surface Gaussians bound to the body (smpl2gs)" >&2
-    run "$slug/smpl2gs" "$T/smpl2gs/smpl2gs" "$dir/pose.npz" --index 0 --mode surface --count "$COUNT" \
-        --seed "$SEED" -o "$dir/human.ply" --mesh-out "$dir/body.ply" -q
+    run "$slug/smpl2gs" "$T/smpl2gs/smpl2gs" "pose.npz" --index 0 --mode surface --count "$COUNT" \
+        --seed "$SEED" -o "human.ply" --mesh-out "body.ply" -q
     echo "demo:   refine the appearance, $ITERS iterations (sdsrefine, $GUIDE_NAME)" >&2
-    run "$slug/sdsrefine" "$T/sdsrefine/sdsrefine" "$dir/human.ply" --parts "$dir/pose.npz" "${GUIDE[@]}" \
-        --iters "$ITERS" --size "$SIZE" --seed "$SEED" -o "$dir/refined.ply"
+    run "$slug/sdsrefine" "$T/sdsrefine/sdsrefine" "human.ply" --parts "pose.npz" "${GUIDE[@]}" \
+        --iters "$ITERS" --size "$SIZE" --seed "$SEED" -o "refined.ply"
     echo "demo:   turntable views (gsrender)" >&2
-    run "$slug/gsrender" "$T/gsrender/gsrender" "$dir/refined.ply" -o "$dir/views" --orbit 8 --elevation 10 \
+    run "$slug/gsrender" "$T/gsrender/gsrender" "refined.ply" -o "views" --orbit 8 --elevation 10 \
         --radius 2.6 --size "$SIZE" --bg 1,1,1 --no-exr -q
-    also "$PY" "$ROOT/scripts/png_grid.py" "$dir/turntable.png" 8 "$dir"/views/000[0-7].png
+    also "$PY" "$ROOT/scripts/png_grid.py" "turntable.png" 8 views/000[0-7].png
     held=()
     if [[ -n "$object" ]]; then
         mesh="$ROOT/data/objects/$object.ply"
         if [[ -r "$mesh" ]]; then
             if [[ -z "${OBJECT_PLY[$object]:-}" ]]; then
                 echo "demo:   the held object: data/objects/$object.ply → Gaussians (mesh2gs)" >&2
-                also mkdir -p "$STAGE/objects"
-                run "objects/$object" "$T/mesh2gs/mesh2gs" "$mesh" -o "$STAGE/objects/$object.ply" --seed "$SEED" -q
-                OBJECT_PLY[$object]="$STAGE/objects/$object.ply"
+                also mkdir -p ../objects
+                run "objects/$object" "$T/mesh2gs/mesh2gs" "$mesh" -o "../objects/$object.ply" --seed "$SEED" -q
+                OBJECT_PLY[$object]="../objects/$object.ply"
             fi
             mapfile -t flags < <("$PY" "$ROOT/scripts/demo_report.py" --object-flags "$ROOT/data/objects/objects.json" \
                 "$object" "$contact")
-            held=(--object "${OBJECT_PLY[$object]}" --parts "$dir/pose.npz" "${flags[@]}")
+            held=(--object "${OBJECT_PLY[$object]}" --parts "pose.npz" "${flags[@]}")
         else
             echo "demo:   (no mesh for the object \"$object\" in data/objects/: animated without it)" >&2
         fi
     fi
     echo "demo:   animate: relaxed → the pose → relaxed${held:+, holding the $object} (animate)" >&2
-    run "$slug/animate" "$T/animate/animate" "$dir/refined.ply" -o "$dir/frames" --pose "$dir/pose.npz" --index 0 \
+    run "$slug/animate" "$T/animate/animate" "refined.ply" -o "frames" --pose "pose.npz" --index 0 \
         "${held[@]}" --size "$SIZE" --fps "$FPS" --orbit 60 --azimuth -30 --elevation 10 --radius 2.6 --bg 1,1,1 \
-        --video "$dir/clip.mp4" --export-npz "$dir/seq.npz" -q
-    extra=()
+        --video "clip.mp4" --export-npz "seq.npz" -q
     if [[ -n "${GUIDANCE_URL:-}" ]]; then
-        run "$slug/clip" "$T/evalfid/evalfid" clip --clip-server "$GUIDANCE_URL" --ply "$dir/refined.ply" \
-            --prompt "$prompt" -o "$dir/clip.json" -q
+        run "$slug/clip" "$T/evalfid/evalfid" clip --clip-server "$GUIDANCE_URL" --ply "refined.ply" \
+            --prompt "$prompt" -o "clip.json" -q
     fi
     if [[ ${#held[@]} -gt 0 ]]; then
-        run "$slug/penetration" "$T/evalfid/evalfid" penetration "$dir/frames/penetration.json" \
-            -o "$dir/penetration.json" -q
+        run "$slug/penetration" "$T/evalfid/evalfid" penetration "frames/penetration.json" \
+            -o "penetration.json" -q
     fi
+    also cd ..
     echo -e "$slug\t$prompt" >>"$MANIFEST"
 done
 

@@ -450,14 +450,17 @@ AnimateResult RunAnimate(const AnimateOptions& o) {
     result.render_ms /= T;
 
     if (exporting) {
-        // Upstream keys first, then the per-frame ones (replacing the source clip's own poses and trans).
+        // Upstream keys first, then the per-frame ones (replacing the source clip's own poses and trans), and
+        // the clip's one body shape: the source pose's betas, not a pose batch's per-sample betas and joints.
         io::Npz seq;
         for (const std::string& k : clip.upstream.keys()) {
             if (k == "poses" || k == "trans" || k == "mocap_framerate" || k == "mocap_frame_rate" ||
-                k == "means" || k == "rotations" || k == "fps")
+                k == "means" || k == "rotations" || k == "fps" || k == "betas" || k == "joints")
                 continue;
             seq.Set(k, clip.upstream.Get(k));
         }
+        const std::vector<float> betas(source.betas.begin(), source.betas.end());
+        seq.Set("betas", io::Array::From<float>({static_cast<int64_t>(betas.size())}, betas));
         seq.Set("poses", io::Array::From<float>({T, body::kSmplPoseDim}, seq_poses));
         seq.Set("trans", io::Array::From<float>({T, 3}, seq_trans));
         seq.Set("means", io::Array::From<float>({T, N, 3}, seq_means));

@@ -148,6 +148,8 @@ class Good(Base):
         self.assertEqual(float(z["fps"]), 10.0)
         self.assertEqual(str(z["text"]), "a person waves")  # upstream keys carried
         self.assertEqual(z["poses"].shape, (14, 72))
+        self.assertEqual(z["betas"].ndim, 1)  # the clip's one shape, not the pose file's per-pose rows
+        self.assertNotIn("joints", z.files)
         np.testing.assert_allclose(np.linalg.norm(z["rotations"], axis=2), 1.0, atol=1e-5)
         # The clip starts and ends at the relaxed pose and reaches the pose in the middle.
         np.testing.assert_allclose(z["means"][0], z["means"][-1], atol=1e-5)
