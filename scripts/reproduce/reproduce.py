@@ -40,7 +40,7 @@ CFG = {
     "anim_gaussians": 20000 if QUICK else 100000,
     "anim_size": 96 if QUICK else 256,
     "anim_fps": 5 if QUICK else 10,
-    "anim_cases": 1 if QUICK else 3,
+    "anim_cases": 2 if QUICK else 4,
 }
 SEED_TABLE5 = "2048 / 4096 / 6890 / 10000 Gaussians → 120 / 78 / 45 / 22 FPS (RTX 4090)"
 
@@ -143,7 +143,8 @@ def stage_motion(R, out):
           "Real = %s minus the %d prompt rows (%d poses); each variant generates one pose per prompt (partparse "
           "rule texts → motiongen, 50 DDIM steps, guidance 2.5, seed 0 → fuse). Features: evalfid's built-in "
           "root-relative joint positions (24 × 3, zero betas). Multimodality: %d texts × %d samples. Diversity of "
-          "the real set: %s. Models: %s." % (source, m, n - m, k, s, fmt(real_div),
+          "the real set: %s. Models: %s. The script's own step between the commands: numpy row slices of the "
+          "test split (`$WORK/real.npz`, `$WORK/gt.npz`) and `text_ids` added to the multimodality poses." % (source, m, n - m, k, s, fmt(real_div),
                                               "`%s`" % models if models else "the shipped `data/models`"),
           "", table(["variant", "FID ↓", "diversity", "multimodality", "commands"], t2), "",
           "The seed's anchors (static poses, TMR-latent FID, HumanML3D; not comparable with our joint-position "
@@ -169,17 +170,23 @@ def stage_splats(R, out):
                        "--seed", 0, "-q"])
         cmd = ["/usr/bin/time", "-v", R.tool("gsrender"), ply, "-o", R.w("views_%d" % count), "--orbit",
                CFG["views"], "--elevation", 15, "--radius", 3, "--fov", 40, "--size", 512, "--no-png", "--no-exr", "-v"]
-        r, i2 = R.run(cmd)
-        fps = re.findall(r"([0-9.]+) views/s", r.stderr)
-        rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", r.stderr)
-        wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([0-9:.]+)", r.stderr)
-        if not fps or not rss:
-            raise Failure("splats: gsrender -v / time -v printed no views/s or peak RSS")
-        fps = float(fps[-1])
-        rss_mb = int(rss.group(1)) / 1024
+        # Three runs (the machine is shared): the median views/s, the largest peak RSS.
+        fpss, rsss, walls, i2 = [], [], [], []
+        for _ in range(3):
+            r, cid = R.run(cmd)
+            i2.append(cid)
+            fps = re.findall(r"([0-9.]+) views/s", r.stderr)
+            rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", r.stderr)
+            wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([0-9:.]+)", r.stderr)
+            if not fps or not rss or not wall:
+                raise Failure("splats: gsrender -v / time -v printed no views/s or peak RSS")
+            fpss.append(float(fps[-1]))
+            rsss.append(int(rss.group(1)) / 1024)
+            walls.append(wall.group(1))
+        fps, rss_mb = float(np.median(fpss)), max(rsss)
         ply_mb = os.path.getsize(ply) / 2**20
-        rows.append([count, fmt(fps, 3), fmt(1000 / fps, 3), fmt(rss_mb, 3), fmt(ply_mb, 3), wall.group(1),
-                     R.cite([i1, i2])])
+        rows.append([count, fmt(fps, 3), "%s–%s" % (fmt(min(fpss), 3), fmt(max(fpss), 3)), fmt(1000 / fps, 3),
+                     fmt(rss_mb, 3), fmt(ply_mb, 3), " / ".join(walls), R.cite([i1] + i2)])
         csv.append([count, fps, 1000 / fps, rss_mb, ply_mb])
         os.remove(ply)
     path = os.path.join(out, "splat_count.csv")
@@ -190,10 +197,12 @@ def stage_splats(R, out):
               "gsrender peak RSS vs Gaussian count", "Gaussians", "MB")
     md = ["## Seed 000 Table 5 — Gaussian count vs render FPS and memory (our CPU kernels)",
           "`smpl2gs --mode surface --count N --color random` (the default body), then `gsrender` over %d orbit "
-          "views at 512² (elevation 15°, radius 3 m, FOV 40°, no image files written) under `/usr/bin/time -v`. "
+          "views at 512² (elevation 15°, radius 3 m, FOV 40°, no image files written) under `/usr/bin/time -v`, three "
+          "runs per count. "
           "FPS = gsrender's own views/s over the render loop (all cores); peak RSS = the whole gsrender process "
           "(binary, PLY, buffers). Seed 000 Table 5: %s." % (CFG["views"], SEED_TABLE5), "",
-          table(["Gaussians", "FPS", "ms / view", "peak RSS (MB)", "PLY (MB)", "gsrender wall", "commands"], rows),
+          table(["Gaussians", "FPS (median of 3)", "FPS range", "ms / view", "peak RSS (MB)", "PLY (MB)",
+                 "gsrender wall (3 runs)", "commands"], rows),
           "", png_link(out, p1, "FPS vs count") + " " + png_link(out, p2, "RSS vs count"), ""]
     return md, {}
 
@@ -219,7 +228,7 @@ def refine_run(R, name, args):
     m = WROTE_RE.search(r.stderr)
     if not m:
         raise Failure("refine: sdsrefine %s printed no final 'wrote …' line" % name)
-    final = {"gaussians": int(m.group(1)), "psnr": float(m.group(2)) if m.group(2) else None,
+    final = {"gaussians": int(m.group(1)), "iterations": int(args[args.index("--iters") + 1]), "psnr": float(m.group(2)) if m.group(2) else None,
              "seconds": float(m.group(3)), "render_backward_adam_s": float(m.group(4)),
              "guidance_s": float(m.group(5))}
     return trace, final, cid
@@ -251,17 +260,21 @@ def stage_refine(R, out):
                                                         "--iters", iters, "--size", size, "--seed", 0] + args)
     # Checkpoints: a handful of the logged iterations (every 100).
     marks = sorted({x for x in (100, 200, 300, 500, 1000, 2000, 3000, 4000) if x <= it} | {it})
+    def quality(psnr, mse):
+        # analytic: PSNR vs the mode; palette: its MSE to the target; remote: only the loss column.
+        return ("PSNR %s dB" % fmt(psnr)) if psnr is not None else ("MSE %s" % fmt(mse)) if mse is not None else "–"
+
     rows, csv = [], []
     for name, (label, trace, final, cid) in results.items():
         for (k, t, loss, psnr, mse) in trace:
             csv.append([name, k, t, loss, psnr, mse])
         for k, t, loss, psnr, mse in trace:
             if k in marks:
-                quality = ("PSNR %s dB" % fmt(psnr)) if psnr is not None else ("MSE %s" % fmt(mse))
-                rows.append([label, k, quality, fmt(loss), fmt(t, 3), R.cite(cid)])
-        rows.append([label + ", **final**", trace[-1][0] if trace else "–",
+                rows.append([label, k, quality(psnr, mse), fmt(loss), fmt(t, 3), R.cite(cid)])
+        last = trace[-1] if trace else (None, None, None, None, None)
+        rows.append([label + ", **final**", final["iterations"],
                      ("PSNR %s dB (8 turntable views)" % fmt(final["psnr"])) if final["psnr"] is not None else
-                     ("MSE %s" % fmt(trace[-1][4]) if trace else "n/a"), "–",
+                     quality(last[3], last[4]), fmt(last[2]) if last[2] is not None else "–",
                      "%s (render+bwd+Adam %s, guidance %s)" % (fmt(final["seconds"], 3),
                                                                fmt(final["render_backward_adam_s"], 3),
                                                                fmt(final["guidance_s"], 3)), R.cite(cid)])
@@ -306,16 +319,21 @@ def stage_avatargo(R, out):
     cases = [("right arm raised, box in the right hand (docs/tools/animate.md's example)", "example",
               R.w("pose_example.npz"), ["--contact", "right_hand", "--object-size", 0.2, "--object-offset",
                                         "0,-0.13,0"], [])]
-    if CFG["anim_cases"] >= 2:
+    def from_text(tag, text, extra):
+        _, a = R.run([R.tool("partparse"), text, "-o", R.w(tag + "_parts.npz")])
+        _, b = R.run([R.tool("motiongen"), R.w(tag + "_parts.npz"), "-o", R.w(tag + "_latents.npz"), "--seed", 0,
+                      "-q"])
+        _, c = R.run([R.tool("fuse"), R.w(tag + "_latents.npz"), "-o", R.w(tag + "_pose.npz"), "-q"])
+        return ("generated from \"%s\" (contact from partparse; the box stands in for any object)" % text, tag, R.w(tag + "_pose.npz"),
+                ["--parts", R.w(tag + "_parts.npz")] + extra, [a, b, c])
+
+    cases.append(from_text("cup", "a person holds a cup in the left hand and raises the left arm",
+                           ["--object-size", 0.12, "--object-offset", "0,-0.06,0"]))
+    if CFG["anim_cases"] >= 3:
         cases.append(("relaxed → T-pose → relaxed, box in the right hand", "tpose", R.w("pose_tpose.npz"),
                       ["--contact", "right_hand", "--object-size", 0.25, "--object-offset", "0,-0.15,0"], []))
-    if CFG["anim_cases"] >= 3:
-        text = "a person raises both arms holding a box in both hands"
-        _, a = R.run([R.tool("partparse"), text, "-o", R.w("box_parts.npz")])
-        _, b = R.run([R.tool("motiongen"), R.w("box_parts.npz"), "-o", R.w("box_latents.npz"), "--seed", 0, "-q"])
-        _, c = R.run([R.tool("fuse"), R.w("box_latents.npz"), "-o", R.w("box_pose.npz"), "-q"])
-        cases.append(("generated from \"%s\" (contact from partparse)" % text, "text", R.w("box_pose.npz"),
-                      ["--parts", R.w("box_parts.npz"), "--object-size", 0.3], [a, b, c]))
+        cases.append(from_text("both", "a person raises both arms holding a box in both hands",
+                               ["--object-size", 0.3]))
     rows, csv = [], []
     for label, tag, pose, extra, pre in cases:
         progress("  avatargo: %s" % tag)
@@ -345,6 +363,15 @@ def stage_avatargo(R, out):
     write_csv(os.path.join(out, "penetration.csv"), ["case", "inside_plain", "inside_optimised", "max_depth_plain_m",
                                                      "max_depth_optimised_m", "contact_mean_plain_m",
                                                      "contact_mean_optimised_m"], csv)
+    worse = [row[0] for row, c in zip(rows, csv) if c[2] >= c[1] and c[1] > 0]
+    note = ""
+    if worse:
+        note = "Not improved by the optimisation: %s." % "; ".join(worse)
+        if any("both hands" in w for w in worse):
+            note += (" With \"both hands\" the box is placed at the centroid of both hands' Gaussians in the PLY's "
+                     "rest (T-)pose — between the hands at chest height, inside the body — and the per-frame "
+                     "correction starts there; reported as measured.")
+        note += "\n"
     md = ["## AvatarGO — penetration, plain vs correspondence-aware object motion",
           "A %d-Gaussian surface human (part colours, opacity 0.6) holding a %d-Gaussian box; `animate --pose` "
           "eases from the relaxed pose into the pose and back (%d fps, %d², a 40° orbit). Plain = the object "
@@ -353,8 +380,8 @@ def stage_avatargo(R, out):
           "(Eq. 15–16). Numbers from `evalfid penetration` on animate's penetration.json, plain → optimised."
           % (CFG["anim_gaussians"], nbox, CFG["anim_fps"], CFG["anim_size"]), "",
           table(["case", "frames", "centres inside (%, mean over frames)", "max depth (mm)",
-                 "frames with penetration", "contact distance, mean (mm)", "commands"], rows), "",
-          " ".join(png_link(out, os.path.join(out, "avatargo_%s.png" % c[1]), "middle frame " + c[1])
+                 "fraction of frames with any centre inside", "contact distance, mean (mm)", "commands"], rows), "",
+          note, " ".join(png_link(out, os.path.join(out, "avatargo_%s.png" % c[1]), "middle frame " + c[1])
                    for c in cases if os.path.exists(os.path.join(out, "avatargo_%s.png" % c[1]))), ""]
     return md, {}
 
