@@ -173,7 +173,7 @@ g = lambda k: str(d[k]) if k in d.files else ""; print(g("object") + "\t" + g("c
         --iters "$ITERS" --size "$SIZE" --seed "$SEED" -o "refined.ply"
     echo "demo:   turntable views (gsrender)" >&2
     run "$slug/gsrender" "$T/gsrender/gsrender" "refined.ply" -o "views" --orbit 8 --elevation 10 \
-        --radius 2.6 --size "$SIZE" --bg 1,1,1 --no-exr -q
+        --radius 3.0 --size "$SIZE" --bg 1,1,1 --no-exr -q
     also "$PY" "$ROOT/scripts/png_grid.py" "turntable.png" 8 views/000[0-7].png
     held=()
     if [[ -n "$object" ]]; then
@@ -194,7 +194,7 @@ g = lambda k: str(d[k]) if k in d.files else ""; print(g("object") + "\t" + g("c
     fi
     echo "demo:   animate: relaxed → the pose → relaxed${held:+, holding the $object} (animate)" >&2
     run "$slug/animate" "$T/animate/animate" "refined.ply" -o "frames" --pose "pose.npz" --index 0 \
-        "${held[@]}" --size "$SIZE" --fps "$FPS" --orbit 60 --azimuth -30 --elevation 10 --radius 2.6 --bg 1,1,1 \
+        "${held[@]}" --size "$SIZE" --fps "$FPS" --orbit 60 --azimuth -30 --elevation 10 --radius 3.2 --bg 1,1,1 \
         --video "clip.mp4" --export-npz "seq.npz" -q
     if [[ -n "${GUIDANCE_URL:-}" ]]; then
         run "$slug/clip" "$T/evalfid/evalfid" clip --clip-server "$GUIDANCE_URL" --ply "refined.ply" \
