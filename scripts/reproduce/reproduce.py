@@ -144,7 +144,8 @@ def stage_motion(R, out):
           "rule texts → motiongen, 50 DDIM steps, guidance 2.5, seed 0 → fuse). Features: evalfid's built-in "
           "root-relative joint positions (24 × 3, zero betas). Multimodality: %d texts × %d samples. Diversity of "
           "the real set: %s. Models: %s. The script's own step between the commands: numpy row slices of the "
-          "test split (`$WORK/real.npz`, `$WORK/gt.npz`) and `text_ids` added to the multimodality poses." % (source, m, n - m, k, s, fmt(real_div),
+          "test split (`$WORK/real.npz`, `$WORK/gt.npz`) and `text_ids` added to the multimodality poses."
+          % (source, m, n - m, k, s, fmt(real_div),
                                               "`%s`" % models if models else "the shipped `data/models`"),
           "", table(["variant", "FID ↓", "diversity", "multimodality", "commands"], t2), "",
           "The seed's anchors (static poses, TMR-latent FID, HumanML3D; not comparable with our joint-position "
@@ -197,7 +198,8 @@ def stage_splats(R, out):
               "gsrender peak RSS vs Gaussian count", "Gaussians", "MB")
     md = ["## Seed 000 Table 5 — Gaussian count vs render FPS and memory (our CPU kernels)",
           "`smpl2gs --mode surface --count N --color random` (the default body), then `gsrender` over %d orbit "
-          "views at 512² (elevation 15°, radius 3 m, FOV 40°, no image files written) under `/usr/bin/time -v`, three "
+          "views at 512² (elevation 15°, radius 3 m, FOV 40°, no image files written) under `/usr/bin/time -v`, "
+          "three "
           "runs per count. "
           "FPS = gsrender's own views/s over the render loop (all cores); peak RSS = the whole gsrender process "
           "(binary, PLY, buffers). Seed 000 Table 5: %s." % (CFG["views"], SEED_TABLE5), "",
@@ -228,7 +230,8 @@ def refine_run(R, name, args):
     m = WROTE_RE.search(r.stderr)
     if not m:
         raise Failure("refine: sdsrefine %s printed no final 'wrote …' line" % name)
-    final = {"gaussians": int(m.group(1)), "iterations": int(args[args.index("--iters") + 1]), "psnr": float(m.group(2)) if m.group(2) else None,
+    final = {"gaussians": int(m.group(1)), "iterations": int(args[args.index("--iters") + 1]),
+             "psnr": float(m.group(2)) if m.group(2) else None,
              "seconds": float(m.group(3)), "render_backward_adam_s": float(m.group(4)),
              "guidance_s": float(m.group(5))}
     return trace, final, cid
@@ -324,7 +327,8 @@ def stage_avatargo(R, out):
         _, b = R.run([R.tool("motiongen"), R.w(tag + "_parts.npz"), "-o", R.w(tag + "_latents.npz"), "--seed", 0,
                       "-q"])
         _, c = R.run([R.tool("fuse"), R.w(tag + "_latents.npz"), "-o", R.w(tag + "_pose.npz"), "-q"])
-        return ("generated from \"%s\" (contact from partparse; the box stands in for any object)" % text, tag, R.w(tag + "_pose.npz"),
+        return ("generated from \"%s\" (contact from partparse; the box stands in for any object)" % text, tag,
+                R.w(tag + "_pose.npz"),
                 ["--parts", R.w(tag + "_parts.npz")] + extra, [a, b, c])
 
     cases.append(from_text("cup", "a person holds a cup in the left hand and raises the left arm",
@@ -347,7 +351,8 @@ def stage_avatargo(R, out):
         met = load_json(R.w("penetration_metrics_%s.json" % tag))["penetration"]
         pl, op = met["plain"], met["optimised"]
         nframes = len(load_json(R.w("penetration_%s.json" % tag))["frames"])
-        rows.append([label, nframes, "%s → %s" % (fmt(100 * pl["inside_fraction"], 3), fmt(100 * op["inside_fraction"], 3)),
+        rows.append([label, nframes,
+                     "%s → %s" % (fmt(100 * pl["inside_fraction"], 3), fmt(100 * op["inside_fraction"], 3)),
                      "%s → %s" % (fmt(1000 * pl["max_depth"], 3), fmt(1000 * op["max_depth"], 3)),
                      "%s → %s" % (fmt(pl["fraction_frames"], 3), fmt(op["fraction_frames"], 3)),
                      "%s → %s" % (fmt(1000 * pl["contact_distance_mean"], 3),
@@ -474,6 +479,7 @@ def main():
             md, _ = stage_clip(R, out, ctx["refined"], ctx["palette_prompt"])
             sections += md
             timings.append(("clip", time.time() - t0))
+            progress("stage %d/%d: clip done in %.1f s" % (n, n, timings[-1][1]))
     except Failure as e:
         print("reproduce: " + str(e), file=sys.stderr)
         return 1
@@ -500,7 +506,8 @@ def main():
             "", "Stage wall times: " + ", ".join("%s %.1f s" % t for t in timings) + ".",
             "Timings were taken on a machine shared with other jobs (see the load average); they are not "
             "idle-machine figures.", ""]
-    cmds = ["## Commands", ""] + ["%d. [%s, %.2f s] `%s`" % (cid, stage, dt, text) for cid, stage, text, dt in R.commands]
+    cmds = ["## Commands", ""] + ["%d. [%s, %.2f s] `%s`" % (cid, stage, dt, text)
+                                  for cid, stage, text, dt in R.commands]
     with open(os.path.join(out, "report.md.tmp"), "w") as f:
         f.write("\n".join(head + sections + cmds) + "\n")
     os.replace(os.path.join(out, "report.md.tmp"), os.path.join(out, "report.md"))

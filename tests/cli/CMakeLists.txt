@@ -46,8 +46,10 @@ gh_add_cli_tests(animate animate_cli_test.py
 # `ctest -LE reproduce`.
 gh_add_cli_tests(reproduce reproduce_test.py BINARIES ${PROJECT_BINARY_DIR} TIMEOUT 900)
 set_tests_properties(cli_reproduce_Reproduce.test_quick_report cli_reproduce_Reproduce.test_missing_corpus_is_one_line
-                     cli_reproduce_Reproduce.test_bad_url_and_usage PROPERTIES LABELS "reproduce;slow")
-set_tests_properties(cli_reproduce_Reproduce.test_quick_report PROPERTIES COST 1000)
+                     cli_reproduce_Reproduce.test_bad_url_and_usage cli_reproduce_Reproduce.test_guidance_and_clip_urls
+                     PROPERTIES LABELS "reproduce;slow")
+set_tests_properties(cli_reproduce_Reproduce.test_quick_report cli_reproduce_Reproduce.test_guidance_and_clip_urls
+                     PROPERTIES COST 1000)
 gh_add_cli_tests(gsview gsview_cli_test.py
                  BINARIES $<TARGET_FILE:gsview> $<TARGET_FILE:gsrender> $<TARGET_FILE:smpl2gs> TIMEOUT 300)
 # make demo reduced (scripts/demo.sh with DEMO_QUICK=1: the knight and his sword, text to video, ~15 s a case):

@@ -15,6 +15,7 @@ import unittest
 import zlib
 
 import cli_main
+from oip_server import Server
 
 BUILD = None
 SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts", "reproduce.sh")
@@ -70,47 +71,63 @@ def tables(md):
 
 
 class Reproduce(unittest.TestCase):
+    def check_report(self, out):
+        """report.md: the sections, the machine, finite numbers in every table, real PNGs, every citation listed."""
+        md = open(os.path.join(out, "report.md")).read()
+        for section in ("## Machine", "Table 2", "Table 3", "Table 5", "Table 6", "AvatarGO", "Splat benchmark",
+                        "## Commands"):
+            self.assertIn(section, md)
+        for key in ("CPU", "cores", "memory", "load average", "compiler", "git commit", "date"):
+            self.assertRegex(md, r"\| %s[^|]*\| \S" % key)
+        found = tables(md)
+        self.assertGreaterEqual(len(found), 7)
+        for title, header, rows in found:
+            if title == "Machine":
+                continue
+            self.assertTrue(rows, title)
+            numbers = 0
+            for row in rows:
+                self.assertEqual(len(row), len(header), (title, row))
+                for cell in row[1:]:
+                    low = cell.lower()
+                    for bad in ("nan", "inf", "n/a", "none"):
+                        self.assertNotRegex(low, r"\b%s\b" % re.escape(bad), (title, row))
+                    if cell.startswith("[#"):  # the command citation
+                        continue
+                    for v in NUMBER.findall(cell):
+                        self.assertTrue(math.isfinite(float(v)), (title, cell))
+                        numbers += 1
+            self.assertGreater(numbers, 0, title)
+        pngs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+        self.assertGreaterEqual(len(pngs), 5)
+        for p in pngs:
+            path = os.path.join(out, p)
+            self.assertTrue(os.path.isfile(path), p)
+            check_png(path)
+        listed = set(int(x) for x in re.findall(r"^(\d+)\. \[", md, re.M))
+        for cid in re.findall(r"#(\d+)", md):
+            self.assertIn(int(cid), listed)
+        return md
+
     def test_quick_report(self):
         with tempfile.TemporaryDirectory() as d:
             out = os.path.join(d, "report")
             r = reproduce(out)
             self.assertEqual(r.returncode, 0, r.stderr[-2000:])
             self.assertIn("stage 1/", r.stdout)  # a progress line per stage
-            md = open(os.path.join(out, "report.md")).read()
-            for section in ("## Machine", "Table 2", "Table 3", "Table 5", "Table 6", "AvatarGO", "Splat benchmark",
-                            "## Commands"):
-                self.assertIn(section, md)
-            for key in ("CPU", "cores", "memory", "load average", "compiler", "git commit", "date"):
-                self.assertRegex(md, r"\| %s[^|]*\| \S" % key)
-            found = tables(md)
-            self.assertGreaterEqual(len(found), 7)
-            for title, header, rows in found:
-                if title == "Machine":
-                    continue
-                self.assertTrue(rows, title)
-                numbers = 0
-                for row in rows:
-                    self.assertEqual(len(row), len(header), (title, row))
-                    for cell in row[1:]:
-                        low = cell.lower()
-                        for bad in ("nan", "inf", "n/a", "none"):
-                            self.assertNotRegex(low, r"\b%s\b" % re.escape(bad), (title, row))
-                        if cell.startswith("[#"):  # the command citation
-                            continue
-                        for v in NUMBER.findall(cell):
-                            self.assertTrue(math.isfinite(float(v)), (title, cell))
-                            numbers += 1
-                self.assertGreater(numbers, 0, title)
-            pngs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
-            self.assertGreaterEqual(len(pngs), 5)
-            for p in pngs:
-                path = os.path.join(out, p)
-                self.assertTrue(os.path.isfile(path), p)
-                check_png(path)
-            # Every cited command is listed.
-            listed = set(int(x) for x in re.findall(r"^(\d+)\. \[", md, re.M))
-            for cid in re.findall(r"#(\d+)", md):
-                self.assertIn(int(cid), listed)
+            self.check_report(out)
+
+    def test_guidance_and_clip_urls(self):
+        """GUIDANCE_URL and CLIP_URL honoured: the toy OIP server (tests/net/oip_gmm_server.py) serves both."""
+        with tempfile.TemporaryDirectory() as d, Server() as s:
+            out = os.path.join(d, "report")
+            r = reproduce(out, GUIDANCE_URL=s.url, CLIP_URL=s.url)
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            md = self.check_report(out)
+            self.assertIn("| remote (`%s`" % s.url, md)
+            self.assertIn("## CLIP-S", md)
+            self.assertIn("--guide remote --server %s" % s.url, md)
+            self.assertIn("--clip-server %s" % s.url, md)
 
     def test_missing_corpus_is_one_line(self):
         with tempfile.TemporaryDirectory() as d:
