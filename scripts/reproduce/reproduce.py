@@ -138,6 +138,13 @@ def stage_motion(R, out):
                 for _, tag, met, mmv, _ in rows]
     write_csv(os.path.join(out, "motion_fid.csv"), ["variant", "fid", "diversity", "multimodality"] + PARTS,
               csv_rows)
+    # One picture of the ablations side by side: Part-FID per part index, one line per variant (log scale).
+    long_csv = os.path.join(out, "part_fid_by_variant.csv")
+    write_csv(long_csv, ["part", "variant", "part_fid"],
+              [[j, tag, met["part_fid"][p]] for _, tag, met, _, _ in rows for j, p in enumerate(PARTS)])
+    compare = plot(R, long_csv, os.path.join(out, "part_fid_by_variant.png"), "part", "part_fid",
+                   "Part-FID by variant", "part (0 head ... 5 r-leg)", "Part-FID", group="variant",
+                   log_y=True)
     real_div = rows[0][2].get("diversity_real")
     md = ["## Seed 000 Table 2 — FID of generated poses vs real",
           "Real = %s minus the %d prompt rows (%d poses); each variant generates one pose per prompt (partparse "
@@ -145,17 +152,19 @@ def stage_motion(R, out):
           "root-relative joint positions (24 × 3, zero betas). Multimodality: %d texts × %d samples. Diversity of "
           "the real set: %s. Models: %s. The script's own step between the commands: numpy row slices of the "
           "test split (`$WORK/real.npz`, `$WORK/gt.npz`) and `text_ids` added to the multimodality poses."
-          % (source, m, n - m, k, s, fmt(real_div),
-                                              "`%s`" % models if models else "the shipped `data/models`"),
+          % (source, m, n - m, k, s, fmt(real_div), "`%s`" % models if models else "the shipped `data/models`"),
           "", table(["variant", "FID ↓", "diversity", "multimodality", "commands"], t2), "",
           "The seed's anchors (static poses, TMR-latent FID, HumanML3D; not comparable with our joint-position "
           "FID): ours 0.429, MotionDiffuse 0.687, MDM 0.747, MLD 1.753.", "",
           "## Seed 000 Table 3 — Part-FID with and without local generation / fusion",
           "`evalfid --parts`: the FID of each part's joint columns (head {12, 15}, left arm {13, 16, 18, 20, 22}, "
-          "right arm {14, 17, 19, 21, 23}, torso {0, 3, 6, 9}, legs {1, 4, 7, 10} / {2, 5, 8, 11}).", "",
+          "right arm {14, 17, 19, 21, 23}, torso {0, 3, 6, 9}, legs {1, 4, 7, 10} / {2, 5, 8, 11}), on the "
+          "poses of Table 2 (its rows cite the commands that generated them; here the evalfid run).", "",
           table(["variant"] + PARTS + ["command"], t3), "",
           "The seed's Part-FID (KIT-ML, ours / MDM): head 1.32 / 1.63, l-arm 1.20 / 1.57, r-arm 1.24 / 1.59, "
           "torso 1.58 / 2.41, l-leg 1.09 / 1.75, r-leg 1.15 / 1.80.", ""]
+    md += ["Side by side (log scale; parts in the order of the table, 0 = head … 5 = right leg), then each variant:",
+           "", png_link(out, compare, "Part-FID by variant"), ""]
     md += [" ".join(png_link(out, os.path.join(out, "part_fid_%s.png" % tag), "Part-FID " + tag)
                     for _, tag, _, _, _ in rows), ""]
     return md, {"fid": {tag: met["fid"] for _, tag, met, _, _ in rows}}
