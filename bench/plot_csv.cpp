@@ -67,7 +67,8 @@ int main(int argc, char** argv) {
         }
     }
     for (const auto& [k, v] : opt)
-        if (k != "x" && k != "y" && k != "group" && k != "title" && k != "x-label" && k != "y-label") return Usage();
+        if (k != "x" && k != "y" && k != "group" && k != "title" && k != "x-label" && k != "y-label")
+            return Usage();
     if (pos.size() != 2 || !opt.count("x") || !opt.count("y")) return Usage();
     const std::string& csv = pos[0];
     try {
@@ -90,7 +91,7 @@ int main(int argc, char** argv) {
             const std::vector<std::string> row = Split(line);
             if (row.size() != header.size())
                 throw gh::Error(csv + ": a row has " + std::to_string(row.size()) + " fields, the header " +
-                                    std::to_string(header.size()));
+                                std::to_string(header.size()));
             for (size_t k = 0; k < ycs.size(); ++k) {
                 size_t s = k;
                 if (gc >= 0) {
@@ -112,9 +113,9 @@ int main(int argc, char** argv) {
         std::vector<gh::eval::LineSeries> drawn;
         for (auto& s : series)
             if (!s.x.empty()) drawn.push_back(std::move(s));
-        const std::string png = gh::eval::EncodeLineChart(drawn, opt.count("title") ? opt["title"] : csv,
-                                                          opt.count("x-label") ? opt["x-label"] : opt["x"],
-                                                          opt.count("y-label") ? opt["y-label"] : opt["y"], log_y);
+        const std::string png = gh::eval::EncodeLineChart(
+            drawn, opt.count("title") ? opt["title"] : csv, opt.count("x-label") ? opt["x-label"] : opt["x"],
+            opt.count("y-label") ? opt["y-label"] : opt["y"], log_y);
         const std::string tmp = pos[1] + ".tmp";
         {
             std::ofstream out(tmp, std::ios::binary);
