@@ -93,6 +93,7 @@ PlyOrigin ParsePlyOrigin(const std::vector<std::string>& comments, const std::st
             }
         }
     }
+    o.source_pose = body::ParseSourcePoseComment(comments, source);
     return o;
 }
 
@@ -170,7 +171,10 @@ AnimateResult RunAnimate(const AnimateOptions& o) {
     {
         std::string pose_file = o.source_pose;
         int64_t index = o.source_pose.empty() ? origin.pose_index : o.source_index;
-        if (pose_file.empty() && !origin.pose_file.empty()) {
+        if (pose_file.empty() && origin.source_pose) {
+            source = *origin.source_pose;  // the values in the header: no file needed
+            cli::Verbose("the PLY was made in the pose its source_pose comment holds");
+        } else if (pose_file.empty() && !origin.pose_file.empty()) {
             pose_file = FindBeside(origin.pose_file, o.input);
             if (pose_file.empty()) {
                 throw InputError(

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,6 +77,7 @@ struct PlyOrigin {
     std::string body;       // `body PATH`
     std::string pose_file;  // `pose FILE index I` (empty for `pose rest` or no comment)
     int64_t pose_index = 0;
+    std::optional<body::BodyPose> source_pose;  // `source_pose …`: the values themselves (preferred)
 };
 PlyOrigin ParsePlyOrigin(const std::vector<std::string>& comments, const std::string& source);
 

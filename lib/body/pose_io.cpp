@@ -1,6 +1,9 @@
 #include "body/pose_io.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
 
 #include "io/error.h"
 
@@ -63,6 +66,59 @@ std::vector<BodyPose> PosesFromNpz(const io::Npz& npz) {
         }
     }
     return out;
+}
+
+std::string SourcePoseComment(const BodyPose& pose) {
+    std::string line = "source_pose axis_angle";
+    char buf[32];
+    const auto add = [&](double v) {
+        std::snprintf(buf, sizeof(buf), " %.17g", v);
+        line += buf;
+    };
+    for (double v : pose.axis_angle) add(v);
+    line += " betas";
+    for (double v : pose.betas) add(v);
+    line += " trans";
+    for (int k = 0; k < 3; ++k) add(pose.trans[k]);
+    return line;
+}
+
+std::optional<BodyPose> ParseSourcePoseComment(const std::vector<std::string>& comments,
+                                               const std::string& source) {
+    const std::string key = "source_pose ";
+    const auto it = std::find_if(comments.begin(), comments.end(),
+                                 [&](const std::string& c) { return c.rfind(key, 0) == 0; });
+    if (it == comments.end()) return std::nullopt;
+    const auto bad = [&](const std::string& why) { return InputError(source, "comment 'source_pose'", why); };
+    std::istringstream in(it->substr(key.size()));
+    std::string word;
+    std::vector<double>* section = nullptr;
+    std::vector<double> axis_angle, betas, trans;
+    std::vector<std::string> seen;
+    while (in >> word) {
+        if (word == "axis_angle" || word == "betas" || word == "trans") {
+            if (std::find(seen.begin(), seen.end(), word) != seen.end()) throw bad("repeats '" + word + "'");
+            seen.push_back(word);
+            section = word == "axis_angle" ? &axis_angle : word == "betas" ? &betas : &trans;
+            continue;
+        }
+        if (!section) throw bad("does not start with 'axis_angle'");
+        char* end = nullptr;
+        const double v = std::strtod(word.c_str(), &end);
+        if (end == word.c_str() || *end != '\0' || !std::isfinite(v))
+            throw bad("holds '" + word + "', not a finite number");
+        section->push_back(v);
+    }
+    if (seen.size() != 3) throw bad("needs the sections axis_angle, betas and trans");
+    if (axis_angle.size() != kSmplPoseDim)
+        throw bad("has " + std::to_string(axis_angle.size()) + " axis-angle values, expected " +
+                  std::to_string(kSmplPoseDim));
+    if (trans.size() != 3) throw bad("has " + std::to_string(trans.size()) + " trans values, expected 3");
+    BodyPose pose;
+    std::copy(axis_angle.begin(), axis_angle.end(), pose.axis_angle.begin());
+    pose.betas = betas;
+    pose.trans = Eigen::Vector3d(trans[0], trans[1], trans[2]);
+    return pose;
 }
 
 }  // namespace gh::body

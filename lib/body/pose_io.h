@@ -3,6 +3,7 @@
 // optional `betas` (N,B) or (B,) and `trans` (N,3) or (3,). A single pose may be stored without the N axis.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,5 +14,16 @@ namespace gh::body {
 
 // Every pose in the archive; throws InputError naming the file and key for wrong shapes or non-finite values.
 std::vector<BodyPose> PosesFromNpz(const io::Npz& npz);
+
+// The pose values as one PLY header comment (docs/formats.md), `source_pose axis_angle A0 … A71 betas B0 …
+// trans X Y Z`, in round-trip precision: smpl2gs writes it beside `pose FILE index I`, so a PLY carries the
+// pose it was made in also when the pose.npz came through a pipe or is gone.
+std::string SourcePoseComment(const BodyPose& pose);
+
+// That comment read back from a header's comments; nullopt when there is none. Throws InputError naming
+// `source` and "comment 'source_pose'" when it is malformed (a missing section, a wrong count, a value that
+// is not a finite number).
+std::optional<BodyPose> ParseSourcePoseComment(const std::vector<std::string>& comments,
+                                               const std::string& source);
 
 }  // namespace gh::body

@@ -52,7 +52,7 @@ Smpl2gsResult RunSmpl2gs(const Smpl2gsOptions& o) {
                  " joints");
 
     BodyPose pose;
-    std::string text;
+    std::string text, appearance, prompt;
     if (!o.pose_path.empty()) {
         io::Npz npz = io::ReadNpz(o.pose_path);
         std::vector<BodyPose> poses = PosesFromNpz(npz);
@@ -63,6 +63,8 @@ Smpl2gsResult RunSmpl2gs(const Smpl2gsOptions& o) {
         }
         pose = poses[o.index];
         if (npz.Has("text")) text = npz.GetString("text");
+        if (npz.Has("appearance")) appearance = npz.GetString("appearance");
+        if (npz.Has("prompt")) prompt = npz.GetString("prompt");
     }
     PosedBody posed = PoseBody(model, pose);
 
@@ -83,10 +85,14 @@ Smpl2gsResult RunSmpl2gs(const Smpl2gsOptions& o) {
         OneLine("body " + body_path),
         OneLine("pose " + (o.pose_path.empty() ? std::string("rest")
                                                : o.pose_path + " index " + std::to_string(o.index))),
+        SourcePoseComment(pose),
         std::string(center) + " (subtracted from the posed body; the binding refers to the uncentred body)",
         std::string("mode ") + (o.gaussians.mode == GaussianMode::kVertex ? "vertex" : "surface"),
     };
+    // The upstream words later tools default to (sdsrefine's subject: the appearance, else the text).
+    if (!prompt.empty()) cloud.comments.push_back(OneLine("prompt " + prompt));
     if (!text.empty()) cloud.comments.push_back(OneLine("text " + text));
+    if (!appearance.empty()) cloud.comments.push_back(OneLine("appearance " + appearance));
 
     // The mesh first, the Gaussians last: a failure leaves no Gaussians (the mesh write is itself atomic).
     if (!o.mesh_out.empty()) WriteBodyMesh(o.mesh_out, vertices, model.faces, model.part_labels);

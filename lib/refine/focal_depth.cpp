@@ -107,6 +107,10 @@ std::string BodyPathFor(const io::GaussianCloud& cloud, const std::string& ply_p
 
 body::BodyPose PoseFromComment(const io::GaussianCloud& cloud, const std::string& ply_path,
                                std::string* what) {
+    if (std::optional<body::BodyPose> pose = body::ParseSourcePoseComment(cloud.comments, ply_path)) {
+        *what = "the PLY's source_pose comment";
+        return *pose;
+    }
     const std::optional<std::string> comment = Comment(cloud, "pose");
     if (!comment) throw InputError(ply_path, "comment 'pose'", "is missing; pass --mesh MESH.ply");
     if (*comment == "rest") {

@@ -59,9 +59,24 @@ int64_t CheckpointIteration(const io::GaussianCloud& cloud, const std::string& p
                      "is missing: not a checkpoint written by sdsrefine");
 }
 
-std::string Subject(const SdsrefineOptions& o) {
+// The subject ⟨T⟩: --prompt; else --parts' appearance, else its text; else the PLY's own `appearance`, else
+// `text` comment (smpl2gs copies them from pose.npz, so `smpl2gs - -o - | sdsrefine - -o OUT` needs neither).
+std::string Subject(const SdsrefineOptions& o, const io::GaussianCloud& cloud) {
     if (!o.prompt.empty()) return o.prompt;
-    if (o.parts_path.empty()) return "";
+    if (o.parts_path.empty()) {
+        for (const char* key : {"appearance ", "text "}) {
+            for (const std::string& c : cloud.comments) {
+                if (c.rfind(key, 0) == 0 && c.size() > std::char_traits<char>::length(key))
+                    return c.substr(std::char_traits<char>::length(key));
+            }
+        }
+        if (o.guide != GuideKind::kPhotometric) {
+            throw UsageError(
+                "a prompt is required: --prompt TEXT, --parts parts.npz, or a PLY whose header has a "
+                "'text' comment (smpl2gs from a pose.npz with text)");
+        }
+        return "";
+    }
     const io::Npz npz = io::ReadNpz(o.parts_path);
     const std::string appearance = npz.Has("appearance") ? npz.GetString("appearance") : "";
     if (!appearance.empty()) return appearance;
@@ -136,9 +151,6 @@ void SdsrefineOptions::Check() const {
     if (input == "-" && !resume.empty())
         throw UsageError("--resume reads its Gaussians from the checkpoint, not stdin");
     if (!prompt.empty() && !parts_path.empty()) throw UsageError("give --prompt or --parts, not both");
-    if (guide != GuideKind::kPhotometric && prompt.empty() && parts_path.empty()) {
-        throw UsageError("a prompt is required: --prompt TEXT or --parts parts.npz");
-    }
     if (guide == GuideKind::kAnalytic && references.empty()) {
         throw UsageError("--guide analytic needs --reference REF.ply (the mode to converge to)");
     }
@@ -200,7 +212,7 @@ SdsrefineResult RunSdsrefine(const SdsrefineOptions& o) {
                          std::to_string(result.start_iteration) + ", not below --iters " +
                          std::to_string(o.iterations));
     }
-    const std::string subject = Subject(o);
+    const std::string subject = Subject(o, cloud);
 
     splat::RenderOptions ropt;
     const bool black = o.guide == GuideKind::kPhotometric && !o.background_set;

@@ -67,7 +67,9 @@ struct ViewScene::Impl {
         body_path = body::ResolveBodyModelPath(body_path);
         model.emplace(body::LoadBodyModel(body_path));
         cli::Verbose("body model " + body_path + ": " + std::to_string(model->num_vertices()) + " vertices");
-        if (!origin.pose_file.empty()) {
+        if (origin.source_pose) {
+            source = *origin.source_pose;  // the values in the header (smpl2gs): no file needed
+        } else if (!origin.pose_file.empty()) {
             const std::string pose_file = FindBeside(origin.pose_file, o.input);
             if (pose_file.empty()) {
                 throw InputError(o.input, "comment 'pose'",

@@ -258,6 +258,39 @@ TEST(PosesFromNpz, AcceptsSmplAndSmplHLayouts) {
     EXPECT_EQ(out[1].trans, Eigen::Vector3d(1, 2, 3));
 }
 
+TEST(SourcePoseComment, RoundTripsExactlyAndRejectsDamage) {
+    BodyPose pose;
+    for (int i = 0; i < kSmplPoseDim; ++i) pose.axis_angle[i] = std::sin(0.7 * i) / 3.0;
+    pose.betas = {0.1, -2.0 / 3.0, 1e-9};
+    pose.trans = Eigen::Vector3d(0.25, -1.0 / 7.0, 3.0);
+    const std::string line = SourcePoseComment(pose);
+    EXPECT_EQ(line.find('\n'), std::string::npos);  // one header line
+    const std::optional<BodyPose> back = ParseSourcePoseComment({"generator x", line, "text hi"}, "h.ply");
+    ASSERT_TRUE(back.has_value());
+    EXPECT_EQ(back->axis_angle, pose.axis_angle);  // bit-exact (%.17g)
+    EXPECT_EQ(back->betas, pose.betas);
+    EXPECT_EQ(back->trans, pose.trans);
+    EXPECT_FALSE(ParseSourcePoseComment({"pose rest"}, "h.ply").has_value());
+    BodyPose rest;
+    EXPECT_TRUE(ParseSourcePoseComment({SourcePoseComment(rest)}, "h.ply")->betas.empty());
+    const std::vector<std::string> damaged = {
+        "source_pose axis_angle 1 2 3 betas trans 0 0 0",  // 3 axis-angle values
+        line.substr(0, line.find(" trans")),               // no trans
+        "source_pose 0.1 axis_angle",                      // a number before any section
+        line + " nan",                                     // not finite
+        line + " betas 1",                                 // a section twice
+    };
+    for (const std::string& bad : damaged) {
+        try {
+            ParseSourcePoseComment({bad}, "h.ply");
+            FAIL() << bad;
+        } catch (const InputError& e) {
+            EXPECT_EQ(e.field(), "comment 'source_pose'") << bad;
+            EXPECT_EQ(std::string(e.what()).rfind("h.ply: comment 'source_pose' ", 0), 0u) << e.what();
+        }
+    }
+}
+
 TEST(PosesFromNpz, RejectsBadShapesAndNaN) {
     io::Npz npz("pose.npz");
     npz.Set("poses", io::Array::From<float>({3, 69}, std::vector<float>(3 * 69)));

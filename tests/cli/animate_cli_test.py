@@ -295,13 +295,25 @@ class Bad(Base):
         self.expect_failure([plain, "--motion", self.p("motion.npz")], ["plain.ply", "'bind_face'"],
                             env={"GH_BODY_MODEL": self.p("missing.npz")})
 
+    def with_comments(self, src, name, edit):
+        ply = PlyData.read(src)
+        ply.comments = edit(list(ply.comments))
+        ply.write(self.p(name))
+        return self.p(name)
+
     def test_pose_comment_naming_a_missing_file(self):
         pose_npz(self.p("made.npz"))
         posed = self.human("posed.ply", pose=self.p("made.npz"))
         os.remove(self.p("made.npz"))
         motion_npz(self.p("motion.npz"), frames=3)
-        self.expect_failure([posed, "--motion", self.p("motion.npz")], ["posed.ply", "comment 'pose'",
-                                                                       "--source-pose"])
+        # smpl2gs's source_pose comment holds the values: the file is not needed …
+        r = run([posed, "--motion", self.p("motion.npz"), "-o", self.p("ok"), "--size", "16", "-q"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        # … but a PLY without it (an older one) names the missing file, and a damaged one the comment.
+        old = self.with_comments(posed, "old.ply", lambda c: [x for x in c if not x.startswith("source_pose")])
+        self.expect_failure([old, "--motion", self.p("motion.npz")], ["old.ply", "comment 'pose'", "--source-pose"])
+        cut = self.with_comments(posed, "cut.ply", lambda c: [x.split(" trans")[0] for x in c])
+        self.expect_failure([cut, "--motion", self.p("motion.npz")], ["cut.ply", "comment 'source_pose'", "trans"])
 
     def test_object_without_contact(self):
         ply = self.human()

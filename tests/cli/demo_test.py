@@ -149,6 +149,31 @@ class Demo(unittest.TestCase):
         refs.feed(open(os.path.join(self.out, "index.html")).read())
         self.assertEqual(int(attrs["ok"]), len(refs.media))
 
+    def test_streaming_pipe_from_text_to_an_animatable_ply(self):
+        """partparse | motiongen | fuse | smpl2gs - | sdsrefine -: no file between the tools, no --prompt (the PLY
+        carries the appearance), and the PLY animates with no --source-pose (it carries its pose values)."""
+        t = lambda tool: os.path.join(BUILD, "tools", tool, tool)
+        ply = os.path.join(self.tmp, "refined.ply")
+        prompt = "a woman in a green dress kicks with the left leg"
+        cmd = ("{pp} '{p}' -o - -q | {mg} - --samples 2 -o - -q | {fu} - -o - -q | {sg} - --mode surface --count 3000 "
+               "-o - -q | {sr} - -o {out} --iters 5 --size 64 -q").format(
+                   pp=t("partparse"), p=prompt, mg=t("motiongen"), fu=t("fuse"), sg=t("smpl2gs"), sr=t("sdsrefine"),
+                   out=ply)
+        r = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True, timeout=300)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        comments = PlyData.read(ply).comments
+        self.assertIn("pose - index 0", comments)  # the pose.npz came through a pipe …
+        self.assertTrue(any(c.startswith("source_pose axis_angle ") for c in comments), comments)  # … its values did too
+        self.assertIn("appearance a woman in a green dress", comments)
+        self.assertIn("sdsrefine prompt a woman in a green dress", comments)  # the subject, from the header
+        pose = os.path.join(self.tmp, "pose.npz")
+        np.savez(pose, poses=np.zeros((1, 72), np.float32))
+        frames = os.path.join(self.tmp, "frames")
+        r = subprocess.run([t("animate"), ply, "-o", frames, "--pose", pose, "--size", "32", "--max-frames", "3", "-q"],
+                           capture_output=True, text=True, timeout=120)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(len([f for f in os.listdir(frames) if f.endswith(".png")]), 3)
+
     def test_bad_prompts_file_is_one_line_and_keeps_the_old_demo(self):
         os.makedirs(self.out)
         keep = os.path.join(self.out, "keep.txt")
