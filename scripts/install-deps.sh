@@ -9,7 +9,7 @@ PACKAGES=(
   libeigen3-dev libtbb-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
   libopencv-dev libceres-dev libcgal-dev libopenmesh-dev libembree-dev libopenexr-dev libglfw3-dev
   libosmesa6-dev libtorch-dev libcurl4-openssl-dev openssl
-  ffmpeg xvfb xauth libgl1-mesa-dri
+  libx11-dev ffmpeg xvfb xauth libgl1-mesa-dri
 )
 # The tests' browser (make demo's index.html in headless Chromium): installed when the archive has it; where it
 # cannot be installed the test that needs it skips with a message, and nothing else depends on it.
