@@ -144,7 +144,7 @@ echo "demo: $n prompt(s) → $OUT (guidance: $GUIDE_NAME; $ITERS iterations, $CO
 echo "demo: the reference poses for FID: the embedded corpus's test split ($REAL samples)" >&2
 echo "# the FID reference: the embedded corpus's test split" >>"$PIPELINE"
 run corpus "$T/motiongen/motiongen" corpus --synthetic --count "$REAL" --split test --seed 1 \
-    -o "$STAGE/corpus_test.npz" -q
+    -o corpus_test.npz -q
 
 MANIFEST="$STAGE/manifest.tsv"
 : >"$MANIFEST"
@@ -211,10 +211,14 @@ done
 echo "demo: metrics over all prompts' samples vs the corpus test split (evalfid)" >&2
 echo -e "\n# all prompts' samples against the corpus" >>"$PIPELINE"
 poses=()
-while IFS=$'\t' read -r slug _; do poses+=("$STAGE/$slug/pose.npz"); done <"$MANIFEST"
-also "$PY" "$ROOT/scripts/demo_report.py" --concat-poses "$STAGE/generated_poses.npz" "${poses[@]}"
-run metrics "$T/evalfid/evalfid" --real "$STAGE/corpus_test.npz" --gen "$STAGE/generated_poses.npz" --parts \
-    -o "$STAGE/evalfid.json" --plot "$STAGE/part_fid.png" -q
+while IFS=$'\t' read -r slug _; do poses+=("$slug/pose.npz"); done <"$MANIFEST"
+also "$PY" "$ROOT/scripts/demo_report.py" --concat-poses generated_poses.npz "${poses[@]}"
+# evalfid's warnings (fewer samples than dimensions: the regularised FID) go to evalfid.log; the page says so.
+if ! run metrics "$T/evalfid/evalfid" --real corpus_test.npz --gen generated_poses.npz --parts -o evalfid.json \
+    --plot part_fid.png -q 2>evalfid.log; then
+    cat evalfid.log >&2
+    exit 1
+fi
 
 TOTAL_MS=$((($(date +%s%N) - START) / 1000000))
 "$PY" "$ROOT/scripts/demo_report.py" "$STAGE" --guide "$GUIDE_NAME" --iters "$ITERS" --count "$COUNT" \

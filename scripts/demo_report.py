@@ -217,7 +217,7 @@ def write_html(root, m):
                 return "–" if v is None else f"{100 * v:.1f} %"
             facts.append(("object inside the body", f'plain {inside("plain")} → optimised {inside("optimised")}'))
         if "clip" in p:
-            facts.append(("CLIP score", fmt(p["clip"].get("clip_score"))))
+            facts.append(("CLIP-S (model server)", fmt(p["clip"].get("clip_s"))))
         fact_rows = "".join(f"<tr><th>{e(k)}</th><td>{e(v)}</td></tr>" for k, v in facts)
         links = " · ".join(f'<a href="{ref(f[k])}">{e(label)}</a>' for k, label in
                            [("refined_ply", "refined.ply"), ("human_ply", "human.ply (before refinement)"),
@@ -267,7 +267,7 @@ The PLYs are INRIA 3DGS files: any 3DGS viewer opens them.</p>
 <h3>Pose metrics over all prompts' samples</h3>
 <div class="row">
 <table class="facts">
-<tr><th>FID</th><td>{fmt(o["fid"])} ({o["n_generated"]} generated vs {o["n_real"]} poses of {e(o["reference"])})</td></tr>
+<tr><th>FID</th><td>{fmt(o["fid"])} ({o["n_generated"]} generated vs {o["n_real"]} poses of {e(o["reference"])}{"; regularised: fewer samples than feature dimensions" if o["regularised"] else ""})</td></tr>
 <tr><th>diversity</th><td>{fmt(o["diversity"])} (corpus: {fmt(o["diversity_real"])})</td></tr>
 <tr><th>features</th><td>{e(o["features"])}</td></tr>
 </table>

@@ -21,6 +21,7 @@ import numpy as np
 from plyfile import PlyData
 
 import cli_main
+from oip_server import Server
 
 BUILD = None
 SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts", "demo.sh")
@@ -148,6 +149,23 @@ class Demo(unittest.TestCase):
         refs = Refs()
         refs.feed(open(os.path.join(self.out, "index.html")).read())
         self.assertEqual(int(attrs["ok"]), len(refs.media))
+
+    def test_guidance_url_refines_on_a_model_server_and_scores_clip(self):
+        """GUIDANCE_URL: sdsrefine --guide remote against a real HTTP server process (the toy OIP server of
+        tests/net, analytic SDS and CLIP models), and CLIP-S from the same server in metrics.json and the page."""
+        with Server() as s:
+            r = demo(self.out, GUIDANCE_URL=s.url, DEMO_ITERS="10")
+        self.assertEqual(r.returncode, 0, r.stderr[-3000:])
+        self.assertIn("remote model server (%s)" % s.url, r.stderr)
+        m = json.load(open(os.path.join(self.out, "metrics.json")))
+        all_finite(m)
+        p = m["prompts"][0]
+        self.assertIn("remote", m["guidance"])
+        self.assertGreater(p["clip"]["clip_s"], 0)
+        comments = PlyData.read(os.path.join(self.out, p["files"]["refined_ply"])).comments
+        self.assertTrue(any(c.startswith("sdsrefine iteration 10 guide remote") for c in comments), comments)
+        self.assertIn("CLIP-S", open(os.path.join(self.out, "index.html")).read())
+        self.assertRegex(open(os.path.join(self.out, "pipeline.sh")).read(), r"--guide remote --server http://")
 
     def test_streaming_pipe_from_text_to_an_animatable_ply(self):
         """partparse | motiongen | fuse | smpl2gs - | sdsrefine -: no file between the tools, no --prompt (the PLY
