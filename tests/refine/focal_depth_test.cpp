@@ -13,6 +13,7 @@
 
 #include "body/body_gaussians.h"
 #include "body/mesh_io.h"
+#include "body/pose_io.h"
 #include "body/smpl2gs.h"
 #include "io/error.h"
 #include "io/npz.h"
@@ -640,8 +641,38 @@ TEST(LoadBoundMesh, BadInputsNameTheFile) {
                          c.comments.end());
         return c;
     };
-    EXPECT_EQ(ErrorOf([&] { LoadBoundMesh(without("pose"), "human.ply", "", ""); }),
+    // smpl2gs records the pose twice: its values (source_pose, read first) and its file (pose FILE index I,
+    // what older PLYs have). An older PLY: neither → missing.
+    auto older = [&] {
+        io::GaussianCloud c = without("pose");
+        c.comments.erase(std::remove_if(c.comments.begin(), c.comments.end(),
+                                        [](const std::string& s) { return s.rfind("source_pose ", 0) == 0; }),
+                         c.comments.end());
+        return c;
+    };
+    EXPECT_EQ(ErrorOf([&] { LoadBoundMesh(older(), "human.ply", "", ""); }),
               "human.ply: comment 'pose' is missing; pass --mesh MESH.ply");
+    {
+        // The values alone are enough (a PLY made from a piped pose: `pose - index 0`) …
+        io::GaussianCloud c = without("pose");
+        c.comments.push_back("pose - index 0");
+        EXPECT_EQ(LoadBoundMesh(c, fx.ply, "", "").vertices,
+                  LoadBoundMesh(fx.cloud, fx.ply, "", "").vertices);
+        // … a damaged record is an error naming it, and the wrong values fail the binding check as a wrong
+        // file.
+        for (std::string& x : c.comments)
+            if (x.rfind("source_pose ", 0) == 0) x = x.substr(0, x.find(" trans"));
+        EXPECT_NE(ErrorOf([&] { LoadBoundMesh(c, fx.ply, "", ""); }).find(fx.ply + ": comment 'source_pose'"),
+                  std::string::npos);
+        body::BodyPose wrong;
+        wrong.axis_angle[3 * 16 + 2] = 1.2;
+        for (std::string& x : c.comments)
+            if (x.rfind("source_pose ", 0) == 0) x = body::SourcePoseComment(wrong);
+        EXPECT_NE(ErrorOf([&] {
+                      LoadBoundMesh(c, fx.ply, "", "");
+                  }).find(fx.ply + ": property 'bind_face' the Gaussians lie a median"),
+                  std::string::npos);
+    }
     EXPECT_EQ(ErrorOf([&] { LoadBoundMesh(without("center"), "human.ply", "", ""); }),
               "human.ply: comment 'center' is missing; pass --mesh MESH.ply");
     EXPECT_NE(ErrorOf([&] {
@@ -649,7 +680,7 @@ TEST(LoadBoundMesh, BadInputsNameTheFile) {
               }).find("human.ply: comment 'body' is missing"),
               std::string::npos);
     {
-        io::GaussianCloud c = without("pose");
+        io::GaussianCloud c = older();
         c.comments.push_back("pose " + (fx.dir / "gone.npz").string() + " index 1");
         EXPECT_NE(ErrorOf([&] { LoadBoundMesh(c, fx.ply, "", ""); }).find(fx.ply + ": comment 'pose' names"),
                   std::string::npos);
