@@ -137,9 +137,11 @@ class Demo(unittest.TestCase):
             self.skipTest("Debian's chromium is not installed (make deps installs it)")
         self.run_demo()
         url = "file://" + os.path.abspath(os.path.join(self.out, "index.html"))
-        r = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--allow-file-access-from-files",
-                            "--virtual-time-budget=15000", "--dump-dom", url],
-                           capture_output=True, text=True, timeout=120)
+        # As root in a container: no sandbox, no /dev/shm reliance, a profile of its own in the test's folder.
+        r = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                            "--no-first-run", "--disable-extensions", "--user-data-dir=" + os.path.join(self.tmp, "profile"),
+                            "--allow-file-access-from-files", "--virtual-time-budget=15000", "--dump-dom", url],
+                           capture_output=True, text=True, timeout=180)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         body = re.search(r"<body[^>]*>", r.stdout)
         self.assertIsNotNone(body, r.stdout[:2000])
