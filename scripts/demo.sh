@@ -71,6 +71,11 @@ else
     GUIDE_NAME="palette (colour words; no model)"
 fi
 
+# OUT is replaced as a whole at the end: never a folder that holds something other than a demo.
+if [[ -e "$OUT" && ! -f "$OUT/pipeline.sh" && -n "$(ls -A "$OUT" 2>/dev/null)" ]]; then
+    die "$OUT exists and is not a demo folder (no pipeline.sh): give another output folder"
+fi
+
 # Everything is built in a staging folder next to OUT and moved into place at the end: a failed run leaves
 # the previous demo as it was.
 mkdir -p "$(dirname "$OUT")"

@@ -212,6 +212,12 @@ class Demo(unittest.TestCase):
             self.assertIn(prompts, lines[0])
             self.assertTrue(os.path.exists(keep))
         self.assertEqual(sorted(os.listdir(self.tmp)), ["demo", "prompts.txt"])  # no staging folder left
+        # A folder that is not a demo is never replaced.
+        r = demo(self.out)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertEqual(r.stderr.strip().splitlines(), ["demo: %s exists and is not a demo folder (no pipeline.sh): "
+                                                         "give another output folder" % self.out])
+        self.assertTrue(os.path.exists(keep))
 
 
 if __name__ == "__main__":
