@@ -53,7 +53,8 @@ Eigen::Vector3d BoxCentre(const std::vector<float>& means) {
     return means.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.5 * (lo + hi));
 }
 
-// A path from a PLY comment: as written, else relative to the PLY's folder.
+}  // namespace
+
 std::string FindBeside(const std::string& path, const std::string& ply) {
     std::error_code ec;
     if (fs::is_regular_file(path, ec)) return path;
@@ -62,7 +63,29 @@ std::string FindBeside(const std::string& path, const std::string& ply) {
     return "";
 }
 
-}  // namespace
+body::BodyPose SourcePose(const PlyOrigin& origin, const std::string& ply, const std::string& override_path,
+                          int64_t override_index, const std::string& hint) {
+    std::string pose_file = override_path;
+    const int64_t index = override_path.empty() ? origin.pose_index : override_index;
+    if (pose_file.empty() && origin.source_pose) {
+        cli::Verbose("the PLY was made in the pose its source_pose comment holds");
+        return *origin.source_pose;  // the values in the header: no file needed
+    }
+    if (pose_file.empty() && !origin.pose_file.empty()) {
+        pose_file = FindBeside(origin.pose_file, ply);
+        if (pose_file.empty())
+            throw InputError(ply, "comment 'pose'",
+                             "names " + origin.pose_file + ", which cannot be read" + hint);
+    }
+    if (pose_file.empty()) return {};  // `pose rest`, or no comment
+    const std::vector<body::BodyPose> poses = body::PosesFromNpz(io::ReadNpz(pose_file));
+    if (index >= static_cast<int64_t>(poses.size()))
+        throw InputError(pose_file, "key 'poses'",
+                         "index " + std::to_string(index) + " is out of range: the file holds " +
+                             std::to_string(poses.size()) + " pose(s)");
+    cli::Verbose("the PLY was made in pose " + std::to_string(index) + " of " + pose_file);
+    return poses[index];
+}
 
 PlyOrigin ParsePlyOrigin(const std::vector<std::string>& comments, const std::string& source) {
     PlyOrigin o;
@@ -167,32 +190,8 @@ AnimateResult RunAnimate(const AnimateOptions& o) {
     const body::BodyModel model = body::LoadBodyModel(body_path);
     cli::Verbose("body model " + body_path + ": " + std::to_string(model.num_vertices()) + " vertices");
 
-    body::BodyPose source;
-    {
-        std::string pose_file = o.source_pose;
-        int64_t index = o.source_pose.empty() ? origin.pose_index : o.source_index;
-        if (pose_file.empty() && origin.source_pose) {
-            source = *origin.source_pose;  // the values in the header: no file needed
-            cli::Verbose("the PLY was made in the pose its source_pose comment holds");
-        } else if (pose_file.empty() && !origin.pose_file.empty()) {
-            pose_file = FindBeside(origin.pose_file, o.input);
-            if (pose_file.empty()) {
-                throw InputError(
-                    o.input, "comment 'pose'",
-                    "names " + origin.pose_file +
-                        ", which cannot be read: pass the pose it was made in with --source-pose");
-            }
-        }
-        if (!pose_file.empty()) {
-            const std::vector<body::BodyPose> poses = body::PosesFromNpz(io::ReadNpz(pose_file));
-            if (index >= static_cast<int64_t>(poses.size()))
-                throw InputError(pose_file, "key 'poses'",
-                                 "index " + std::to_string(index) + " is out of range: the file holds " +
-                                     std::to_string(poses.size()) + " pose(s)");
-            source = poses[index];
-            cli::Verbose("the PLY was made in pose " + std::to_string(index) + " of " + pose_file);
-        }
-    }
+    const body::BodyPose source = SourcePose(origin, o.input, o.source_pose, o.source_index,
+                                             ": pass the pose it was made in with --source-pose");
     const BodyRig rig(model, source.betas);
     const GaussianSkinner skinner(rig, cloud, source, origin.center, o.skinning, o.rotate_sh, o.input);
     result.gaussians = skinner.size();

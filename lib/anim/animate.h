@@ -81,4 +81,15 @@ struct PlyOrigin {
 };
 PlyOrigin ParsePlyOrigin(const std::vector<std::string>& comments, const std::string& source);
 
+// A path from a PLY comment: as written if that file exists, else relative to the PLY's folder; "" if
+// neither.
+std::string FindBeside(const std::string& path, const std::string& ply);
+
+// The pose the PLY `ply` was made in: pose `override_index` of `override_path` when given (--source-pose);
+// else the header's `source_pose` values; else pose `pose_index` of its `pose FILE` comment (found with
+// FindBeside); else the rest pose. Throws InputError naming the PLY's comment (`hint` appended) when that
+// file cannot be read, or the pose file's `poses` when the index is out of range.
+body::BodyPose SourcePose(const PlyOrigin& origin, const std::string& ply, const std::string& override_path,
+                          int64_t override_index, const std::string& hint = "");
+
 }  // namespace gh::anim

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <optional>
 
 #include "anim/animate.h"
@@ -18,21 +17,6 @@
 #include "io/npz.h"
 
 namespace gh::view {
-namespace {
-
-namespace fs = std::filesystem;
-
-// A path from a PLY comment: as written, else relative to the PLY's folder (as animate resolves it).
-std::string FindBeside(const std::string& path, const std::string& ply) {
-    std::error_code ec;
-    if (fs::is_regular_file(path, ec)) return path;
-    const fs::path beside = fs::path(ply).parent_path() / path;
-    if (fs::path(path).is_relative() && fs::is_regular_file(beside, ec)) return beside.string();
-    return "";
-}
-
-}  // namespace
-
 struct ViewScene::Impl {
     io::GaussianCloud cloud;
     anim::PlyOrigin origin;
@@ -63,25 +47,11 @@ struct ViewScene::Impl {
     // Loads the body model and the source pose like animate (RunAnimate); throws on failure.
     void LoadBody(const SceneOptions& o) {
         std::string body_path = o.body_path;
-        if (body_path.empty() && !origin.body.empty()) body_path = FindBeside(origin.body, o.input);
+        if (body_path.empty() && !origin.body.empty()) body_path = anim::FindBeside(origin.body, o.input);
         body_path = body::ResolveBodyModelPath(body_path);
         model.emplace(body::LoadBodyModel(body_path));
         cli::Verbose("body model " + body_path + ": " + std::to_string(model->num_vertices()) + " vertices");
-        if (origin.source_pose) {
-            source = *origin.source_pose;  // the values in the header (smpl2gs): no file needed
-        } else if (!origin.pose_file.empty()) {
-            const std::string pose_file = FindBeside(origin.pose_file, o.input);
-            if (pose_file.empty()) {
-                throw InputError(o.input, "comment 'pose'",
-                                 "names " + origin.pose_file + ", which cannot be read");
-            }
-            const std::vector<body::BodyPose> src = body::PosesFromNpz(io::ReadNpz(pose_file));
-            if (origin.pose_index >= static_cast<int64_t>(src.size())) {
-                throw InputError(pose_file, "key 'poses'",
-                                 "index " + std::to_string(origin.pose_index) + " is out of range");
-            }
-            source = src[origin.pose_index];
-        }
+        source = anim::SourcePose(origin, o.input, "", 0);
         rig = std::make_unique<anim::BodyRig>(*model, source.betas);
         mesh_faces.resize(static_cast<size_t>(model->num_faces()) * 3);
         for (int f = 0; f < model->num_faces(); ++f) {
