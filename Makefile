@@ -7,7 +7,7 @@ CMAKE_ARGS ?=
 PYTHON_ENV := .venv
 DEPS_STAMP := $(BUILD)/.deps-stamp
 
-.PHONY: all deps build test test-asan test-aarch64 test-llm bench demo reproduce fuzz fuzz-run format format-check clean help train \
+.PHONY: all deps build test test-asan test-aarch64 test-llm bench demo reproduce fuzz fuzz-run format format-check clean help train train-parse \
         server-deps test-server
 
 all: build
@@ -21,6 +21,7 @@ help:
 	@echo "make test-llm   partparse --llm against a local llama.cpp server (first run builds it, ~8 min)"
 	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
 	@echo "make train      train motiongen's six part models and fuse's fusion network into data/models/ (docs/motion.md)"
+	@echo "make train-parse  train partparse's part-motion head into data/parse/ (python3-torch; ~10 min)"
 	@echo "make demo       five prompts, text -> posed, refined, animated Gaussian humans -> out/demo/index.html (CPU, ~3 min)"
 	@echo "make reproduce  our analogues of the seed papers' tables -> out/report/report.md (REPRODUCE_QUICK=1: reduced)"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
@@ -116,6 +117,24 @@ train: $(BUILD)/build.ninja
 	  -o $(TRAIN_DIR)/corpus.npz
 	$(MAKE) -j2 $(addprefix train-part-,$(TRAIN_PARTS))
 	nice $(BUILD)/tools/fuse/fuse train --corpus $(TRAIN_DIR)/corpus.npz --out $(MODELS) --threads 1 $(FUSE_FLAGS)
+
+# partparse's part-motion head (docs/tools/partparse.md): the labelled prompts of data/parse/labelled/, the
+# free-form sets and 2,000 corpus sentences (with left/right mirrors) -> MiniLM token states -> the head's
+# weights and the C++ check's golden logits. Needs Debian's python3-torch (apt-get install python3-torch).
+PARSE_TRAIN_DIR ?= $(BUILD)/parse-train
+PARSE_TRAIN_FLAGS ?= --epochs 25 --ensemble 5
+train-parse: $(BUILD)/build.ninja
+	@/usr/bin/python3 -c "import torch" 2>/dev/null || { echo "train-parse needs python3-torch: apt-get install python3-torch" >&2; exit 1; }
+	cmake --build $(BUILD) -j $(JOBS) --target motiongen partparse-features
+	@mkdir -p $(PARSE_TRAIN_DIR)
+	$(BUILD)/tools/motiongen/motiongen corpus --synthetic --count 20000 --seed 0 --split train \
+	  -o $(PARSE_TRAIN_DIR)/corpus.npz
+	/usr/bin/python3 scripts/train_part_motion.py prepare data/parse/labelled/*.json tests/parse/freeform_prompts*.json \
+	  --corpus $(PARSE_TRAIN_DIR)/corpus.npz --corpus-count 2000 -o $(PARSE_TRAIN_DIR)/prepared.json
+	$(BUILD)/tools/partparse/partparse-features -o $(PARSE_TRAIN_DIR)/features.npz $(PARSE_TRAIN_DIR)/prepared.json
+	/usr/bin/python3 scripts/train_part_motion.py train --features $(PARSE_TRAIN_DIR)/features.npz \
+	  --prepared $(PARSE_TRAIN_DIR)/prepared.json $(PARSE_TRAIN_FLAGS) --out data/parse/part_motion.safetensors \
+	  --golden tests/parse/part_motion_golden.json --report $(PARSE_TRAIN_DIR)/report.json
 
 train-part-%:
 	nice $(BUILD)/tools/motiongen/motiongen train --corpus $(TRAIN_DIR)/corpus.npz --part $* --out $(MODELS) \

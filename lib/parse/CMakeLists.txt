@@ -4,6 +4,7 @@ add_library(gh_parse STATIC
   rule_parser.cpp
   llm_parser.cpp
   meaning_parser.cpp
+  part_motion.cpp
   partparse.cpp
 )
 target_include_directories(gh_parse PUBLIC ${PROJECT_SOURCE_DIR}/lib)

@@ -13,6 +13,7 @@
 
 #include "io/error.h"
 #include "motion/inventory.h"
+#include "parse/part_motion.h"
 #include "parse/rule_parser.h"
 #include "text/minilm.h"
 
@@ -783,6 +784,52 @@ MeaningParser::MeaningParser(Lexicon lexicon, const MeaningOptions& options) : o
     impl->Build();
     cache[key] = impl;
     impl_ = std::move(impl);
+    if (options.head_path != "none")
+        head_ = std::make_shared<const PartMotionHead>(
+            PartMotionHead::Load(ResolvePartMotionPath(options.head_path)));
+}
+
+std::array<float, kNumParts> MeaningParser::HeadLogits(const ParsedPrompt& parsed) const {
+    if (!head_) throw Error("the meaning parser runs without a part-motion head");
+    std::array<float, kNumParts> bits{};
+    for (int p = 0; p < kNumParts; ++p) bits[p] = parsed.part_texts[p] != kDoNothing ? 1.0f : 0.0f;
+    return head_->Logits(impl_->encoder->EncodeTokens(parsed.prompt), bits);
+}
+
+void MeaningParser::ApplyHead(ParsedPrompt* parsed) const {
+    const Impl& m = *impl_;
+    const std::array<float, kNumParts> logits = HeadLogits(*parsed);
+    std::vector<int> start;
+    for (int p = 0; p < kNumParts; ++p) {
+        const bool moves = parsed->part_texts[p] != kDoNothing;
+        if (moves && logits[p] <= 0) parsed->part_texts[p] = kDoNothing;
+        if (!moves && logits[p] > 0) start.push_back(p);
+    }
+    if (start.empty()) return;
+    // A part the head moves and the match did not: the inventory primitive of that part (its own side) that
+    // is closest to any clause of the prompt, or to the whole motion text.
+    std::vector<std::string> texts;
+    for (const RuleClause& c : m.rules.Analyze(parsed->prompt).clauses) texts.push_back(m.Normalize(c.words));
+    texts.push_back(m.Normalize(SplitWords(parsed->text)));
+    const Eigen::MatrixXf q = m.encoder->EncodeBatch(texts);
+    const Eigen::MatrixXf s = m.emb * q.transpose();  // entries × texts
+    for (const int p : start) {
+        int best_prim = -1;
+        float best = -2;
+        for (int e = 0; e < static_cast<int>(m.entries.size()); ++e) {
+            const Entry& en = m.entries[e];
+            if (en.primitive < 0 || en.rest) continue;
+            int prim = en.primitive;
+            if (m.inv.primitives[prim].part != p) prim = m.inv.primitives[prim].mirror;
+            if (prim < 0 || m.inv.primitives[prim].part != p || m.inv.primitives[prim].rest) continue;
+            const float score = s.row(e).maxCoeff();
+            if (score > best) {
+                best = score;
+                best_prim = prim;
+            }
+        }
+        if (best_prim >= 0) parsed->part_texts[p] = m.inv.primitives[best_prim].phrasings.front();
+    }
 }
 
 MeaningParser::~MeaningParser() = default;
@@ -1474,6 +1521,7 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
             }
             r.text = t;
         }
+        if (head_) ApplyHead(&r);
         out.push_back(std::move(r));
     }
     return out;

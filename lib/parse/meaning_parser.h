@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "parse/lexicon.h"
+#include "parse/part_motion.h"
 #include "parse/parts.h"
 
 namespace gh::parse {
@@ -23,6 +24,9 @@ struct MeaningOptions {
     std::string minilm_dir;                       // empty = text::ResolveMiniLmDir's search
     double threshold = kDefaultMeaningThreshold;  // least cosine similarity a clause match needs
     double part_margin = 0.1;  // a match agreeing with the clause's part words wins within this margin
+    // The part-motion head (parse/part_motion.h) that decides which parts move: empty =
+    // ResolvePartMotionPath's search, "none" = the rules and the inventory match alone.
+    std::string head_path;
 };
 
 // The best inventory match of a text: cosine similarity and what it means.
@@ -57,8 +61,18 @@ class MeaningParser {
 
     struct Impl;  // opaque: the inventory, the encoder and the embedded phrasings (shared per process)
 
+    // The head's logits for one prompt given the meaning parser's own reading (tests, the trace); throws
+    // Error when the parser runs without a head.
+    std::array<float, kNumParts> HeadLogits(const ParsedPrompt& parsed) const;
+    bool has_head() const { return head_ != nullptr; }
+
   private:
+    // The head's moving set applied to one parse: parts it stops become "do nothing", parts it starts get the
+    // best-matching inventory primitive of that part over the prompt's clauses.
+    void ApplyHead(ParsedPrompt* parsed) const;
+
     std::shared_ptr<const Impl> impl_;
+    std::shared_ptr<const PartMotionHead> head_;
     MeaningOptions options_;
 };
 

@@ -122,6 +122,7 @@ std::vector<ParsedPrompt> ParsePrompts(const PartparseOptions& o, const std::vec
     mo.actions_path = o.actions_path;
     mo.minilm_dir = o.minilm_dir;
     if (o.threshold >= 0) mo.threshold = o.threshold;
+    mo.head_path = o.motion_head;
     // The meaning parser is the offline backend, and the LLM's answers are checked against its inventory. It
     // is built on first use (MiniLM and the inventory's embeddings take a second), so an LLM run that fails
     // on the network fails at once and one that needs no check or fallback never loads it.

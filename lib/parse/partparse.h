@@ -20,6 +20,7 @@ struct PartparseOptions {
     std::string parser = "meaning";    // offline backend: "meaning" (inventory + MiniLM) or "rules"
     std::string actions_path;          // the action inventory; empty = its search (data/motion/actions.json)
     double threshold = -1;             // meaning match threshold; < 0 = kDefaultMeaningThreshold
+    std::string motion_head;           // the part-motion head's weights; empty = its search, "none" = off
     bool llm_check = true;             // LLM part texts must match the inventory (meaning threshold)
     bool use_llm = false;              // set when --llm is given
     LlmOptions llm;

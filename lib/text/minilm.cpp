@@ -134,7 +134,8 @@ MiniLmEncoder MiniLmEncoder::Load(const std::string& dir_or_empty) {
     return enc;
 }
 
-Eigen::MatrixXf MiniLmEncoder::Forward(const std::vector<std::vector<int32_t>>& seqs) const {
+MiniLmEncoder::RowMatrix MiniLmEncoder::Hidden(const std::vector<std::vector<int32_t>>& seqs,
+                                               std::vector<Eigen::Index>* offsets_out) const {
     // The sequences are packed one after another into one (total tokens × kDim) matrix: the dense layers then
     // read each weight matrix once per pack instead of once per sentence (short prompts are bound by that
     // memory traffic), while attention runs on each sequence's own rows, so no padding or mask is needed.
@@ -172,6 +173,13 @@ Eigen::MatrixXf MiniLmEncoder::Forward(const std::vector<std::vector<int32_t>>& 
     }
     k.encoder_layers(weights.data(), static_cast<int64_t>(weights.size()), offsets64.data(),
                      static_cast<int64_t>(seqs.size()), x.data());
+    *offsets_out = std::move(offsets);
+    return x;
+}
+
+Eigen::MatrixXf MiniLmEncoder::Forward(const std::vector<std::vector<int32_t>>& seqs) const {
+    std::vector<Eigen::Index> offsets;
+    const RowMatrix x = Hidden(seqs, &offsets);
     // Mean over each sequence's tokens ([CLS] and [SEP] included, as sentence-transformers' attention mask
     // covers them), then unit length.
     Eigen::MatrixXf pooled(static_cast<Eigen::Index>(seqs.size()), kDim);
@@ -217,6 +225,11 @@ Eigen::MatrixXf MiniLmEncoder::EncodeBatch(const std::vector<std::string>& texts
             Forward(pack);
     });
     return out;
+}
+
+MiniLmEncoder::RowMatrix MiniLmEncoder::EncodeTokens(std::string_view text) const {
+    std::vector<Eigen::Index> offsets;
+    return Hidden({tokenizer_.Encode(text, kMaxSeqLen)}, &offsets);
 }
 
 }  // namespace gh::text

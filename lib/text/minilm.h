@@ -61,6 +61,11 @@ class MiniLmEncoder {
     // The embedding of a token-id sequence that already has [CLS] … [SEP] (1 to kMaxPositions ids).
     Eigen::VectorXf EncodeIds(const std::vector<int32_t>& ids) const;
 
+    // The last layer's hidden state of every token of one text ([CLS] … [SEP] included, before the mean
+    // pooling and normalisation of Encode): tokens × kDim. What the parser's part-motion head reads
+    // (parse/part_motion.h).
+    RowMatrix EncodeTokens(std::string_view text) const;
+
     const WordPieceTokenizer& tokenizer() const { return tokenizer_; }
     const std::string& dir() const { return dir_; }
 
@@ -101,6 +106,9 @@ class MiniLmEncoder {
         LayerNorm out_norm;
     };
 
+    // The last layer's hidden states of token-id sequences run as one packed pass (total tokens × kDim);
+    // sequence s owns rows [offsets[s], offsets[s + 1]).
+    RowMatrix Hidden(const std::vector<std::vector<int32_t>>& seqs, std::vector<Eigen::Index>* offsets) const;
     // Unit-length embeddings (one row per sequence) of token-id sequences run as one packed pass.
     Eigen::MatrixXf Forward(const std::vector<std::vector<int32_t>>& seqs) const;
 

@@ -153,6 +153,19 @@ class Good(Base):
         j = read_json(out)
         self.assertEqual(j["part_texts"], ["do nothing"] * 5 + ["bend the right knee"])
 
+    def test_motion_head_decides_the_moving_parts(self):
+        """The part-motion head moves what the match alone misses ("boots": no inventory verb), and
+        --motion-head none is the rules and the match alone."""
+        out = os.path.join(self.d, "parts.json")
+        prompt = "a man boots the ball with his left foot"
+        r = run([prompt, "-o", out])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        moving = [p for p, t in zip(PARTS, read_json(out)["part_texts"]) if t != "do nothing"]
+        self.assertEqual(moving, ["left_leg"])
+        r = run([prompt, "--motion-head", "none", "-o", out])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(read_json(out)["part_texts"], ["do nothing"] * 6)
+
     def test_object_keys(self):
         out = os.path.join(self.d, "parts.npz")
         r = run(["a knight holding an axe in the right hand walks forward", "-o", out])
@@ -391,6 +404,14 @@ class Bad(Base):
     def test_unwritable_output(self):
         r = run(["kick", "-o", os.path.join(self.d, "nodir", "o.npz")])
         self.assertEqual(r.returncode, 1, r.stderr)
+
+    def test_bad_motion_head(self):
+        missing = os.path.join(self.d, "none_here.safetensors")
+        self.assert_one_line_error(run(["kick", "--motion-head", missing, "-o", "-"]), 1, missing)
+        bad = os.path.join(self.d, "head.safetensors")
+        write(bad, b"\x10\x00\x00\x00\x00\x00\x00\x00{\"w1\": 3}      ")
+        self.assert_one_line_error(run(["kick", "--motion-head", bad, "-o", "-"]), 1, bad)
+        self.assertFalse(os.path.exists(os.path.join(self.d, "parts.npz")))
 
     def test_bad_lexicon(self):
         lex = os.path.join(self.d, "lex.json")

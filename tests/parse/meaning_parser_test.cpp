@@ -35,7 +35,18 @@ bool HaveWeights() {
     }
 }
 
+// The rules and the inventory match alone (no part-motion head): what the rule tests below pin down.
 const MeaningParser& Parser() {
+    static const MeaningParser parser(TheLexicon(), [] {
+        MeaningOptions o;
+        o.head_path = "none";
+        return o;
+    }());
+    return parser;
+}
+
+// The default backend: the match, then the part-motion head's moving set (parse/part_motion.h).
+const MeaningParser& HeadParser() {
     static const MeaningParser parser(TheLexicon(), MeaningOptions{});
     return parser;
 }
@@ -62,13 +73,13 @@ json Table(const std::string& name) {
 }
 
 // The fraction of a free-form set whose moving-part set is right (every miss and both backends printed).
-double FreeFormAccuracy(const std::string& name) {
+double FreeFormAccuracy(const std::string& name, const MeaningParser& parser = Parser()) {
     const json table = Table(name);
     EXPECT_GE(table.size(), 50u);
     std::vector<std::string> prompts;
     for (const auto& row : table) prompts.push_back(row.at("prompt"));
     const auto t0 = std::chrono::steady_clock::now();
-    const auto got = Parser().ParseBatch(prompts);
+    const auto got = parser.ParseBatch(prompts);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const RuleParser rules(TheLexicon());
     int right = 0, rules_right = 0;
@@ -84,9 +95,9 @@ double FreeFormAccuracy(const std::string& name) {
         EXPECT_EQ(got[i].text.rfind("a person", 0), 0u) << got[i].text;
     }
     const double acc = double(right) / table.size(), rules_acc = double(rules_right) / table.size();
-    std::cout << name << " moving-part sets: meaning " << right << "/" << table.size() << " (" << 100 * acc
-              << "%), rules " << rules_right << "/" << table.size() << " (" << 100 * rules_acc << "%); "
-              << secs << " s for " << table.size()
+    std::cout << name << " moving-part sets: meaning" << (parser.has_head() ? " + head " : " ") << right
+              << "/" << table.size() << " (" << 100 * acc << "%), rules " << rules_right << "/"
+              << table.size() << " (" << 100 * rules_acc << "%); " << secs << " s for " << table.size()
               << " prompts (first call embeds the inventory: " << Parser().NumPhrasings() << " phrasings in "
               << Parser().EmbedSeconds() << " s)\n";
     return acc;
@@ -127,6 +138,16 @@ TEST(MeaningParser, FreeFormPromptsSetD) {
 TEST(MeaningParser, FreeFormPromptsSetE) {
     if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
     EXPECT_GE(FreeFormAccuracy("freeform_prompts_e.json"), 0.83);  // measured once: 85.0% (51/60)
+}
+
+// The default backend, with the part-motion head: sets A–E are part of its training data
+// (data/parse/labelled/ README.md), so these are training-set figures; the held-out measure is set F below.
+TEST(MeaningParser, FreeFormPromptsWithThePartMotionHead) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    ASSERT_TRUE(HeadParser().has_head());
+    for (const char* set : {"freeform_prompts.json", "freeform_prompts_b.json", "freeform_prompts_c.json",
+                            "freeform_prompts_d.json", "freeform_prompts_e.json"})
+        EXPECT_GE(FreeFormAccuracy(set, HeadParser()), 0.98) << set;
 }
 
 TEST(MeaningParser, ExplicitRestsSidesAndNegation) {

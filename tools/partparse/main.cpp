@@ -41,6 +41,10 @@ int main(int argc, char** argv) {
         ->type_name("FILE");
     app.add_option("--threshold", o.threshold,
                    "Least MiniLM cosine a clause needs to match an inventory action (default 0.54)");
+    app.add_option("--motion-head", o.motion_head,
+                   "Part-motion head weights, or none for the match alone (default: $GH_PART_MOTION, else "
+                   "$GH_DATA_DIR/parse/part_motion.safetensors)")
+        ->type_name("FILE|none");
     app.add_flag("!--no-llm-check", o.llm_check,
                  "Do not require the LLM's part texts to match the action inventory");
     auto* llm =
