@@ -21,7 +21,7 @@ help:
 	@echo "make test-llm   partparse --llm against a local llama.cpp server (first run builds it, ~8 min)"
 	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
 	@echo "make train      train motiongen's six part models and fuse's fusion network into data/models/ (docs/motion.md)"
-	@echo "make train-parse  train partparse's part-motion head into data/parse/ (python3-torch; ~10 min)"
+	@echo "make train-parse  train partparse's part-motion head into data/parse/ (python3-torch; ~7 min)"
 	@echo "make demo       five prompts, text -> posed, refined, animated Gaussian humans -> out/demo/index.html (CPU, ~3 min)"
 	@echo "make reproduce  our analogues of the seed papers' tables -> out/report/report.md (REPRODUCE_QUICK=1: reduced)"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"

@@ -150,6 +150,17 @@ TEST(MeaningParser, FreeFormPromptsWithThePartMotionHead) {
         EXPECT_GE(FreeFormAccuracy(set, HeadParser()), 0.98) << set;
 }
 
+// Set F (121 prompts): written blind for the part-motion head's measurement by someone who read neither the
+// parser, the lexicon, the inventory nor the training prompts, kept out of the repository until the head was
+// committed (94c9fc0), then measured once: 99.2% (120/121) with the head, 86.0% (104/121) the match alone.
+// The floors are what the code met. (24 of its prompts share a sentence with the inventory or another set, so
+// check_freeform_overlap.py does not run on it; on the other 97 the head gets 96.)
+TEST(MeaningParser, FreeFormPromptsSetF) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    EXPECT_GE(FreeFormAccuracy("freeform_prompts_f.json", HeadParser()), 0.99);  // measured once: 99.2%
+    EXPECT_GE(FreeFormAccuracy("freeform_prompts_f.json", Parser()), 0.85);      // the match alone: 86.0%
+}
+
 TEST(MeaningParser, ExplicitRestsSidesAndNegation) {
     if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
     auto moving = [](const std::string& p) { return Str(Moving(Parser().Parse(p))); };

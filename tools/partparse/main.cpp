@@ -10,7 +10,8 @@ int main(int argc, char** argv) {
         "left_arm, right_arm, torso, left_leg, right_leg (\"do nothing\" when not moved). The default\n"
         "backend matches each clause by meaning (MiniLM) against the action inventory\n"
         "(data/motion/actions.json), with the rule parser (data/parse/lexicon.json) for subjects, sides,\n"
-        "negation and what the inventory lacks; --parser rules is the rules alone; --llm asks an\n"
+        "negation and what the inventory lacks, then a learned part-motion head decides which parts move\n"
+        "(--motion-head none: without it); --parser rules is the rules alone; --llm asks an\n"
         "OpenAI-compatible chat endpoint instead. One prompt keeps DESIGN §2's shapes; several\n"
         "(--text-file, stdin) give (N,) / (N,6) arrays. See docs/tools/partparse.md.",
         /*stochastic=*/false);
