@@ -770,6 +770,10 @@ MeaningParser::MeaningParser(Lexicon lexicon, const MeaningOptions& options) : o
     const std::string actions = motion::ResolveActionInventoryPath(options.actions_path);
     const std::string minilm = text::ResolveMiniLmDir(options.minilm_dir);
     const std::string key = actions + "\n" + lexicon.source + "\n" + minilm;
+    // The head is per parser (the options choose it); the inventory, encoder and embeddings are shared.
+    if (options.head_path != "none")
+        head_ = std::make_shared<const PartMotionHead>(
+            PartMotionHead::Load(ResolvePartMotionPath(options.head_path)));
     std::lock_guard<std::mutex> lock(cache_mutex);
     if (auto hit = cache[key].lock()) {
         impl_ = hit;
@@ -784,9 +788,6 @@ MeaningParser::MeaningParser(Lexicon lexicon, const MeaningOptions& options) : o
     impl->Build();
     cache[key] = impl;
     impl_ = std::move(impl);
-    if (options.head_path != "none")
-        head_ = std::make_shared<const PartMotionHead>(
-            PartMotionHead::Load(ResolvePartMotionPath(options.head_path)));
 }
 
 std::array<float, kNumParts> MeaningParser::HeadLogits(const ParsedPrompt& parsed) const {
