@@ -21,7 +21,7 @@ help:
 	@echo "make test-llm   partparse --llm against a local llama.cpp server (first run builds it, ~8 min)"
 	@echo "make bench      run the benchmarks; writes $(BUILD)/bench/results.json"
 	@echo "make train      train motiongen's six part models and fuse's fusion network into data/models/ (docs/motion.md)"
-	@echo "make train-parse  train partparse's part-motion head into data/parse/ (python3-torch; ~7 min)"
+	@echo "make train-parse  train partparse's part-motion head into data/parse/ (python3-torch; ~5 min)"
 	@echo "make demo       five prompts, text -> posed, refined, animated Gaussian humans -> out/demo/index.html (CPU, ~3 min)"
 	@echo "make reproduce  our analogues of the seed papers' tables -> out/report/report.md (REPRODUCE_QUICK=1: reduced)"
 	@echo "make fuzz       build the libFuzzer harnesses with clang ($(FUZZ_BUILD)/) and run each briefly"
@@ -123,13 +123,15 @@ train: $(BUILD)/build.ninja
 # weights and the C++ check's golden logits. Needs Debian's python3-torch (apt-get install python3-torch).
 PARSE_TRAIN_DIR ?= $(BUILD)/parse-train
 PARSE_TRAIN_FLAGS ?= --epochs 25 --ensemble 5
+# Free-form sets A-E; set F (freeform_prompts_f.json) is the shipped head's blind measurement, not trained on.
+PARSE_TRAIN_SETS  := tests/parse/freeform_prompts.json $(foreach x,b c d e,tests/parse/freeform_prompts_$(x).json)
 train-parse: $(BUILD)/build.ninja
 	@/usr/bin/python3 -c "import torch" 2>/dev/null || { echo "train-parse needs python3-torch: apt-get install python3-torch" >&2; exit 1; }
 	cmake --build $(BUILD) -j $(JOBS) --target motiongen partparse-features
 	@mkdir -p $(PARSE_TRAIN_DIR)
 	$(BUILD)/tools/motiongen/motiongen corpus --synthetic --count 20000 --seed 0 --split train \
 	  -o $(PARSE_TRAIN_DIR)/corpus.npz
-	/usr/bin/python3 scripts/train_part_motion.py prepare data/parse/labelled/*.json tests/parse/freeform_prompts*.json \
+	/usr/bin/python3 scripts/train_part_motion.py prepare data/parse/labelled/*.json $(PARSE_TRAIN_SETS) \
 	  --corpus $(PARSE_TRAIN_DIR)/corpus.npz --corpus-count 2000 -o $(PARSE_TRAIN_DIR)/prepared.json
 	$(BUILD)/tools/partparse/partparse-features -o $(PARSE_TRAIN_DIR)/features.npz $(PARSE_TRAIN_DIR)/prepared.json
 	/usr/bin/python3 scripts/train_part_motion.py train --features $(PARSE_TRAIN_DIR)/features.npz \
