@@ -53,7 +53,9 @@ t2=$(date +%s)
 #   KernelBuildsAgree (aarch64 has one kernel build: it would compare the baseline with itself, 130 s),
 #   RejectsBadTokenIds (its 512-token encode, 180 s) and BatchEqualsOneByOne (100 s). The golden comparison with
 #   sentence-transformers stays (≈ 6 min under qemu): it is what proves the NEON encoder.
-SKIP='^(io_npz_numpy_reads_ours|io_gaussian_ply_plyfile|MiniLm\.(KernelBuildsAgree|RejectsBadTokenIds|BatchEqualsOneByOne))$'
+#   TokenStatesPoolToTheEmbedding (EncodeTokens' pooling, on the same kernels) is left out too, to keep the
+#   qemu run's time as it was.
+SKIP='^(io_npz_numpy_reads_ours|io_gaussian_ply_plyfile|MiniLm\.(KernelBuildsAgree|RejectsBadTokenIds|BatchEqualsOneByOne|TokenStatesPoolToTheEmbedding))$'
 ctest --test-dir "$BUILD" --output-on-failure -j "$JOBS" -E "$SKIP"
 t3=$(date +%s)
 

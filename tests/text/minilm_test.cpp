@@ -136,6 +136,21 @@ TEST(MiniLm, ParaphrasesAreCloserThanDifferentActions) {
     EXPECT_GT(raise.dot(lift), raise.dot(kick) + 0.1f);
 }
 
+// EncodeTokens is the state Encode pools: its rows' mean, normalised, is the sentence embedding, and it has
+// one row per token, [CLS] and [SEP] included.
+TEST(MiniLm, TokenStatesPoolToTheEmbedding) {
+    const MiniLmEncoder* enc = Encoder();
+    if (!enc) return;
+    const std::string text = "she squats low, heels flat on the ground";
+    const MiniLmEncoder::RowMatrix h = enc->EncodeTokens(text);
+    EXPECT_EQ(h.rows(),
+              static_cast<Eigen::Index>(enc->tokenizer().Encode(text, MiniLmEncoder::kMaxSeqLen).size()));
+    ASSERT_EQ(h.cols(), MiniLmEncoder::kDim);
+    Eigen::VectorXf pooled = h.colwise().mean().transpose();
+    pooled.normalize();
+    EXPECT_LT((pooled - enc->Encode(text)).cwiseAbs().maxCoeff(), 1e-6f);
+}
+
 TEST(MiniLm, RejectsBadTokenIds) {
     const MiniLmEncoder* enc = Encoder();
     if (!enc) return;
