@@ -75,7 +75,7 @@ json Table(const std::string& name) {
 // The fraction of a free-form set whose moving-part set is right (every miss and both backends printed).
 double FreeFormAccuracy(const std::string& name, const MeaningParser& parser = Parser()) {
     const json table = Table(name);
-    EXPECT_GE(table.size(), 50u);
+    EXPECT_GE(table.size(), 50u) << name;
     std::vector<std::string> prompts;
     for (const auto& row : table) prompts.push_back(row.at("prompt"));
     const auto t0 = std::chrono::steady_clock::now();
@@ -159,6 +159,17 @@ TEST(MeaningParser, FreeFormPromptsSetF) {
     if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
     EXPECT_GE(FreeFormAccuracy("freeform_prompts_f.json", HeadParser()), 0.99);  // measured once: 99.2%
     EXPECT_GE(FreeFormAccuracy("freeform_prompts_f.json", Parser()), 0.85);      // the match alone: 86.0%
+}
+
+// Sets G (100 prompts, the same written conventions as F) and H (60 prompts labelled by their writer's own
+// judgement, without the conventions): both written blind after the head was committed and measured once with
+// it (the weights of 94c9fc0). G: 99.0% (99/100), the match alone 86.0%. H: 90.0% (54/60), the match alone
+// 81.7%; three of its six misses are the conventions, not the parser (one-knee kneeling and a long step move
+// both legs by its writer's judgement). The floors are what the code met.
+TEST(MeaningParser, FreeFormPromptsSetsGAndH) {
+    if (!HaveWeights()) GTEST_SKIP() << "MiniLM weights not installed (make deps)";
+    EXPECT_GE(FreeFormAccuracy("freeform_prompts_g.json", HeadParser()), 0.99);  // measured once: 99.0%
+    EXPECT_GE(FreeFormAccuracy("freeform_prompts_h.json", HeadParser()), 0.89);  // measured once: 90.0%
 }
 
 TEST(MeaningParser, ExplicitRestsSidesAndNegation) {
