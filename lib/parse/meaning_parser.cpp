@@ -790,16 +790,11 @@ MeaningParser::MeaningParser(Lexicon lexicon, const MeaningOptions& options) : o
     impl_ = std::move(impl);
 }
 
-std::array<float, kNumParts> MeaningParser::HeadLogits(const ParsedPrompt& parsed) const {
-    if (!head_) throw Error("the meaning parser runs without a part-motion head");
-    std::array<float, kNumParts> bits{};
-    for (int p = 0; p < kNumParts; ++p) bits[p] = parsed.part_texts[p] != kDoNothing ? 1.0f : 0.0f;
-    return head_->Logits(impl_->encoder->EncodeTokens(parsed.prompt), bits);
-}
-
-void MeaningParser::ApplyHead(ParsedPrompt* parsed) const {
+void MeaningParser::ApplyHead(const std::vector<RuleClause>& clauses, ParsedPrompt* parsed) const {
     const Impl& m = *impl_;
-    const std::array<float, kNumParts> logits = HeadLogits(*parsed);
+    std::array<float, kNumParts> bits{};
+    for (int p = 0; p < kNumParts; ++p) bits[p] = parsed->part_texts[p] != kDoNothing ? 1.0f : 0.0f;
+    const std::array<float, kNumParts> logits = head_->Logits(m.encoder->EncodeTokens(parsed->prompt), bits);
     std::vector<int> start;
     for (int p = 0; p < kNumParts; ++p) {
         const bool moves = parsed->part_texts[p] != kDoNothing;
@@ -810,7 +805,7 @@ void MeaningParser::ApplyHead(ParsedPrompt* parsed) const {
     // A part the head moves and the match did not: the inventory primitive of that part (its own side) that
     // is closest to any clause of the prompt, or to the whole motion text.
     std::vector<std::string> texts;
-    for (const RuleClause& c : m.rules.Analyze(parsed->prompt).clauses) texts.push_back(m.Normalize(c.words));
+    for (const RuleClause& c : clauses) texts.push_back(m.Normalize(c.words));
     texts.push_back(m.Normalize(SplitWords(parsed->text)));
     const Eigen::MatrixXf q = m.encoder->EncodeBatch(texts);
     const Eigen::MatrixXf s = m.emb * q.transpose();  // entries × texts
@@ -1522,7 +1517,7 @@ std::vector<ParsedPrompt> MeaningParser::ParseBatch(const std::vector<std::strin
             }
             r.text = t;
         }
-        if (head_) ApplyHead(&r);
+        if (head_) ApplyHead(a.clauses, &r);
         out.push_back(std::move(r));
     }
     return out;

@@ -12,6 +12,7 @@
 #include "parse/lexicon.h"
 #include "parse/part_motion.h"
 #include "parse/parts.h"
+#include "parse/rule_parser.h"
 
 namespace gh::parse {
 
@@ -61,15 +62,12 @@ class MeaningParser {
 
     struct Impl;  // opaque: the inventory, the encoder and the embedded phrasings (shared per process)
 
-    // The head's logits for one prompt given the meaning parser's own reading (tests, the trace); throws
-    // Error when the parser runs without a head.
-    std::array<float, kNumParts> HeadLogits(const ParsedPrompt& parsed) const;
     bool has_head() const { return head_ != nullptr; }
 
   private:
-    // The head's moving set applied to one parse: parts it stops become "do nothing", parts it starts get the
-    // best-matching inventory primitive of that part over the prompt's clauses.
-    void ApplyHead(ParsedPrompt* parsed) const;
+    // The head's moving set applied to one parse whose rule clauses are `clauses`: parts it stops become "do
+    // nothing", parts it starts get the best-matching inventory primitive of that part over those clauses.
+    void ApplyHead(const std::vector<RuleClause>& clauses, ParsedPrompt* parsed) const;
 
     std::shared_ptr<const Impl> impl_;
     std::shared_ptr<const PartMotionHead> head_;

@@ -12,10 +12,10 @@ namespace {
 
 float Gelu(float x) { return 0.5f * x * (1.0f + std::erf(x * 0.70710678118654752f)); }
 
-Eigen::MatrixXf ToMatrix(const std::vector<float>& v, int64_t rows, int64_t cols) {
-    // The file is row-major.
+// Block `index` of rows × cols floats of a row-major tensor, as a matrix.
+Eigen::MatrixXf Slab(const std::vector<float>& all, int64_t index, int64_t rows, int64_t cols) {
     return Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        v.data(), static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
+        all.data() + index * rows * cols, static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
 }
 
 }  // namespace
@@ -50,22 +50,17 @@ PartMotionHead PartMotionHead::Load(const std::string& path) {
                att = floats("att", {E, kNumParts, H});
     const auto w2 = floats("w2", {E, kNumParts, G, F}), b2 = floats("b2", {E, kNumParts, G});
     const auto v = floats("v", {E, kNumParts, G}), c = floats("c", {E, kNumParts});
-    auto slab = [](const std::vector<float>& all, int64_t index, int64_t rows, int64_t cols) {
-        const std::vector<float> part(all.begin() + index * rows * cols,
-                                      all.begin() + (index + 1) * rows * cols);
-        return ToMatrix(part, rows, cols);
-    };
     PartMotionHead h;
     h.source_ = path;
     for (int64_t e = 0; e < E; ++e) {
         Member m;
-        m.w1 = slab(w1, e, H, D);
-        m.b1 = slab(b1, e, H, 1);
-        m.att = slab(att, e, kNumParts, H);
-        for (int p = 0; p < kNumParts; ++p) m.w2[p] = slab(w2, e * kNumParts + p, G, F);
-        m.b2 = slab(b2, e, kNumParts, G);
-        m.v = slab(v, e, kNumParts, G);
-        m.c = slab(c, e, kNumParts, 1);
+        m.w1 = Slab(w1, e, H, D);
+        m.b1 = Slab(b1, e, H, 1);
+        m.att = Slab(att, e, kNumParts, H);
+        for (int p = 0; p < kNumParts; ++p) m.w2[p] = Slab(w2, e * kNumParts + p, G, F);
+        m.b2 = Slab(b2, e, kNumParts, G);
+        m.v = Slab(v, e, kNumParts, G);
+        m.c = Slab(c, e, kNumParts, 1);
         h.members_.push_back(std::move(m));
     }
     return h;
@@ -81,16 +76,16 @@ std::array<float, kNumParts> PartMotionHead::Logits(const Tokens& tokens,
         const Eigen::Index H = m.w1.rows();
         Eigen::MatrixXf u = (tokens * m.w1.transpose()).rowwise() + m.b1.transpose();  // T × H
         u = u.unaryExpr(&Gelu);
-        const Eigen::VectorXf mean = u.colwise().mean().transpose();
         const Eigen::MatrixXf scores = u * m.att.transpose();  // T × 6
+        // f = [pooled (per part); mean; parser bits]: only the pooled block changes from part to part.
         Eigen::VectorXf f(2 * H + kNumParts);
+        f.segment(H, H) = u.colwise().mean().transpose();
+        for (int q = 0; q < kNumParts; ++q) f[2 * H + q] = parser[q];
         for (int p = 0; p < kNumParts; ++p) {
             Eigen::VectorXf a = scores.col(p);
             a = (a.array() - a.maxCoeff()).exp();
             a /= a.sum();
             f.head(H) = u.transpose() * a;
-            f.segment(H, H) = mean;
-            for (int q = 0; q < kNumParts; ++q) f[2 * H + q] = parser[q];
             const Eigen::VectorXf g = ((m.w2[p] * f) + m.b2.row(p).transpose()).unaryExpr(&Gelu);
             out[p] += m.v.row(p).dot(g) + m.c[p];
         }

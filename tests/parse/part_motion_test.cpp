@@ -1,6 +1,7 @@
 // The part-motion head (parse/part_motion.h): the C++ forward pass against the logits the training script's
 // torch model gave for the same prompts (tests/parse/part_motion_golden.json, written with the shipped
-// weights by scripts/train_part_motion.py), the loader's errors, and the head inside the meaning parser.
+// weights by scripts/train_part_motion.py) and the loader's errors. The head inside the meaning parser:
+// meaning_parser_test (the free-form sets) and the partparse CLI tests.
 #include "parse/part_motion.h"
 
 #include <gtest/gtest.h>
@@ -9,25 +10,17 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "io/error.h"
 #include "io/file.h"
-#include "parse/meaning_parser.h"
 #include "text/minilm.h"
 
 namespace gh::parse {
 namespace {
 
 using nlohmann::json;
-
-std::string Slurp(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
 const text::MiniLmEncoder& Encoder() {
     static const text::MiniLmEncoder enc = text::MiniLmEncoder::Load("");
@@ -36,7 +29,8 @@ const text::MiniLmEncoder& Encoder() {
 
 TEST(PartMotionHead, MatchesTheTrainingScriptsLogits) {
     const PartMotionHead head = PartMotionHead::Load(ResolvePartMotionPath(""));
-    const json golden = json::parse(Slurp(std::string(GH_PARSE_TEST_DIR) + "/part_motion_golden.json"));
+    const json golden =
+        json::parse(io::ReadFileBytes(std::string(GH_PARSE_TEST_DIR) + "/part_motion_golden.json"));
     ASSERT_GE(golden.size(), 8u);
     double worst = 0;
     for (const auto& row : golden) {
@@ -54,7 +48,7 @@ TEST(PartMotionHead, MatchesTheTrainingScriptsLogits) {
 
 // A copy of the shipped file with one tensor's header entry or data changed.
 std::string Damaged(const std::string& from, const std::string& to) {
-    std::string bytes = Slurp(ResolvePartMotionPath(""));
+    std::string bytes = io::ReadFileBytes(ResolvePartMotionPath(""));
     const auto pos = bytes.find(from);
     if (pos != std::string::npos) bytes.replace(pos, from.size(), to);
     return bytes;
@@ -67,7 +61,7 @@ std::string WriteTemp(const std::string& name, const std::string& bytes) {
 }
 
 TEST(PartMotionHead, LoadErrorsNameTheFileAndTensor) {
-    const std::string full = Slurp(ResolvePartMotionPath(""));
+    const std::string full = io::ReadFileBytes(ResolvePartMotionPath(""));
     const std::string truncated = WriteTemp("head_truncated.safetensors", full.substr(0, full.size() / 2));
     try {
         PartMotionHead::Load(truncated);
