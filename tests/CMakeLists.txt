@@ -20,6 +20,7 @@ function(gh_add_gtest name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_FUNCTION_LIST_DIR}")  # scratch.h
   target_compile_definitions(${name} PRIVATE
     GH_TEST_DATA="${GH_TEST_DATA}" GH_DATA_DIR="${GH_DATA_DIR}" GH_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "GH_DATA_DIR=${GH_DATA_DIR}")

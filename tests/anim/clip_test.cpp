@@ -9,13 +9,12 @@
 
 #include "io/error.h"
 #include "io/npz.h"
+#include "scratch.h"
 
 namespace gh::anim {
 namespace {
 
-std::string TempPath(const std::string& name) {
-    return (std::filesystem::temp_directory_path() / ("anim_clip_test_" + name)).string();
-}
+std::string TempPath(const std::string& name) { return (gh::test::ScratchDir("anim_clip") / name).string(); }
 
 TEST(InterpolatePose, SlerpsEachJointAndLerpsTrans) {
     body::BodyPose a, b;
@@ -59,7 +58,7 @@ TEST(LoadAmassClip, ResamplesToTheOutputRate) {
         EXPECT_NEAR(clip.poses[k].trans.x(), 0.024 * k, 1e-5) << k;
     }
     EXPECT_EQ(LoadAmassClip(path, 25, 10).poses.size(), 10u);
-    std::remove(path.c_str());
+    std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
 
 TEST(LoadAmassClip, RejectsNoFrames) {
@@ -74,7 +73,7 @@ TEST(LoadAmassClip, RejectsNoFrames) {
     } catch (const InputError& e) {
         EXPECT_EQ(e.field(), "key 'poses'");
     }
-    std::remove(path.c_str());
+    std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
 
 TEST(LoadPoseClip, OnePoseGoesInAndBackOut) {
@@ -93,7 +92,7 @@ TEST(LoadPoseClip, OnePoseGoesInAndBackOut) {
     EXPECT_NEAR(clip.poses[10].axis_angle[3 * 18 + 1], -1.0, 1e-6);
     EXPECT_NEAR(clip.poses[15].axis_angle[3 * 18 + 1], -1.0, 1e-6);
     EXPECT_NEAR(clip.poses[10].axis_angle[3 * 16 + 2], 0.0, 1e-6);
-    std::remove(path.c_str());
+    std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
 
 TEST(LoadPoseClip, IndexPicksOneSampleOfABatch) {
@@ -115,7 +114,7 @@ TEST(LoadPoseClip, IndexPicksOneSampleOfABatch) {
         EXPECT_EQ(e.field(), "key 'poses'");
         EXPECT_NE(std::string(e.what()).find("--index 3"), std::string::npos);
     }
-    std::remove(path.c_str());
+    std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
 
 TEST(RelaxedPose, LowersTheArms) {

@@ -9,6 +9,7 @@
 #include "body/pose_io.h"
 #include "io/error.h"
 #include "io/npz.h"
+#include "scratch.h"
 #include "synthetic_model.h"
 
 namespace gh::body {
@@ -94,7 +95,8 @@ TEST(PoseBody, ShapeBlendShapesMoveJointsToo) {
 
 TEST(LoadBodyModel, ReadsOfficialLayoutAndDerivesLabels) {
     BodyModel ref = MakeSyntheticModel();
-    std::string path = (fs::temp_directory_path() / "gh_synthetic_body.npz").string();
+    const fs::path dir = gh::test::ScratchDir("body_model");
+    const std::string path = (dir / "synthetic_body.npz").string();
     io::WriteNpz(path, SyntheticModelNpz(ref));
     BodyModel m = LoadBodyModel(path);
     EXPECT_EQ(m.kind, ModelKind::kSmpl);
@@ -106,13 +108,14 @@ TEST(LoadBodyModel, ReadsOfficialLayoutAndDerivesLabels) {
     EXPECT_EQ(m.sub_labels[8], kRightFoot);
     PosedBody a = PoseBody(m, BodyPose{}), b = PoseBody(ref, BodyPose{});
     EXPECT_LT((a.vertices - b.vertices).cwiseAbs().maxCoeff(), 1e-15);
-    fs::remove(path);
+    fs::remove_all(dir);
 }
 
 // Each malformed archive is rejected with the key named.
 TEST(LoadBodyModel, RejectsMalformedArchives) {
     BodyModel ref = MakeSyntheticModel();
-    std::string path = (fs::temp_directory_path() / "gh_bad_body.npz").string();
+    const fs::path dir = gh::test::ScratchDir("body_model");
+    const std::string path = (dir / "bad_body.npz").string();
     struct Case {
         const char* key;
         io::Array value;  // replacement (an empty shape vector with no data erases the key)
@@ -143,7 +146,7 @@ TEST(LoadBodyModel, RejectsMalformedArchives) {
             EXPECT_EQ(e.file(), path);
         }
     }
-    fs::remove(path);
+    fs::remove_all(dir);
 }
 
 // An SMPL-X-like archive: 55 joints (22 body, jaw, two eyes, 2×15 finger joints), one vertex on each joint.
@@ -176,10 +179,11 @@ io::Npz SmplxLikeNpz() {
 }
 
 TEST(LoadBodyModel, SmplxLayoutDrivesTheBodyJointsOnly) {
-    std::string path = (fs::temp_directory_path() / "gh_smplx_like.npz").string();
+    const fs::path dir = gh::test::ScratchDir("body_model");
+    const std::string path = (dir / "smplx_like.npz").string();
     io::WriteNpz(path, SmplxLikeNpz());
     BodyModel m = LoadBodyModel(path);
-    fs::remove(path);
+    fs::remove_all(dir);
     EXPECT_EQ(m.kind, ModelKind::kSmplX);
     EXPECT_EQ(m.num_joints(), 55);
     EXPECT_EQ(m.smpl_joint[22], 28);  // left middle finger root stands for SMPL's left_hand

@@ -5,6 +5,7 @@ stderr line naming the file and key, usage → exit 2.
 usage: fuse_cli_test.py FUSE_BINARY MOTIONGEN_BINARY [TestCase.test_name ...]
        fuse_cli_test.py --list
 """
+import atexit
 import os
 import shutil
 import subprocess
@@ -29,6 +30,7 @@ def fixture():
     """Tiny part + fusion models and one latents.npz (2 samples), made once per process."""
     if "d" not in _DIR:
         d = tempfile.mkdtemp(prefix="gh_fuse_cli_")
+        atexit.register(shutil.rmtree, d, True)
         corpus, models = os.path.join(d, "c.npz"), os.path.join(d, "models")
         for args, b in [(["corpus", "--synthetic", "--count", "40", "--split", "train", "--no-parse", "-o", corpus],
                          MOTIONGEN),

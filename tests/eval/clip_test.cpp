@@ -2,13 +2,14 @@
 #include "eval/clip.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 
 #include "io/error.h"
 #include "io/npz.h"
+#include "scratch.h"
 
 namespace gh::eval {
 namespace {
@@ -62,7 +63,7 @@ TEST(ClipDirectional, EditAlongTheTextDirectionIsOne) {
 }
 
 TEST(NpzEmbeddingSource, ReadsImagesAndLooksUpPromptsByText) {
-    const std::string dir = ::testing::TempDir();
+    const std::string dir = gh::test::ScratchDir("eval_clip").string();
     const std::string images = dir + "/eval_views.npz", texts = dir + "/eval_texts.npz";
     io::Npz iv;
     iv.Set("image_embeds", io::Array::From<float>({3, 2}, {1, 0, 0, 1, 1, 1}));
@@ -79,8 +80,7 @@ TEST(NpzEmbeddingSource, ReadsImagesAndLooksUpPromptsByText) {
     EXPECT_EQ(source->TextEmbeddings({}).rows(), 2);
     EXPECT_THROW(source->TextEmbeddings({"a dog"}), InputError);
     EXPECT_THROW(source->ImageEmbeddings(texts), InputError);  // no image_embeds there
-    unlink(images.c_str());
-    unlink(texts.c_str());
+    std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "io/error.h"
+#include "scratch.h"
 
 namespace gh::io {
 namespace {
@@ -14,7 +15,7 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(File, AtomicWriteThenRead) {
-    fs::path dir = fs::temp_directory_path() / "gh_file_test";
+    fs::path dir = gh::test::ScratchDir("io_file");
     fs::create_directories(dir);
     std::string path = (dir / "a.bin").string();
     WriteFileAtomic(path, std::string("hello\0world", 11));
@@ -33,13 +34,14 @@ TEST(File, MissingFolderFailsWithoutOutput) {
 }
 
 TEST(File, UncommittedAtomicFileWritesNothing) {
-    std::string path = (fs::temp_directory_path() / "gh_uncommitted.bin").string();
-    fs::remove(path);
+    const fs::path dir = gh::test::ScratchDir("io_file");
+    const std::string path = (dir / "uncommitted.bin").string();
     {
         AtomicFile f(path);
         f.buffer() = "data";
     }
     EXPECT_FALSE(fs::exists(path));
+    fs::remove_all(dir);
 }
 
 TEST(File, MissingInputNamesThePath) {
@@ -53,7 +55,7 @@ TEST(File, MissingInputNamesThePath) {
 }
 
 TEST(TempFile, UncommittedLeavesNothingAndSuffixIsKept) {
-    const fs::path dir = fs::temp_directory_path() / "gh_tempfile_test";
+    const fs::path dir = gh::test::ScratchDir("io_tempfile");
     fs::remove_all(dir);
     fs::create_directories(dir);
     {
@@ -88,7 +90,7 @@ void Stage(StagedFolder& stage, const std::map<std::string, std::string>& files)
 }
 
 TEST(StagedFolder, NewFolderAppearsWholeWithItsParents) {
-    const fs::path root = fs::temp_directory_path() / "gh_staged_new";
+    const fs::path root = gh::test::ScratchDir("io_staged");
     fs::remove_all(root);
     fs::create_directories(root);
     {
@@ -110,7 +112,7 @@ TEST(StagedFolder, NewFolderAppearsWholeWithItsParents) {
 }
 
 TEST(StagedFolder, ExistingFolderReplacesNamedFilesAndKeepsTheRest) {
-    const fs::path dir = fs::temp_directory_path() / "gh_staged_existing";
+    const fs::path dir = gh::test::ScratchDir("io_staged");
     fs::remove_all(dir);
     fs::create_directories(dir);
     WriteFileAtomic((dir / "keep.txt").string(), "mine");
@@ -127,7 +129,7 @@ TEST(StagedFolder, ExistingFolderReplacesNamedFilesAndKeepsTheRest) {
 
 // A failure part-way through publishing into an existing folder undoes every move: the folder is as it was.
 TEST(StagedFolder, FailurePartWayLeavesTheFolderAsItWas) {
-    const fs::path dir = fs::temp_directory_path() / "gh_staged_fail";
+    const fs::path dir = gh::test::ScratchDir("io_staged");
     for (int fail_after = 0; fail_after < 5; ++fail_after) {
         fs::remove_all(dir);
         fs::create_directories(dir);
@@ -154,7 +156,7 @@ TEST(StagedFolder, FailurePartWayLeavesTheFolderAsItWas) {
 }
 
 TEST(StagedFolder, RefusesToReplaceAFolderBeforeMovingAnything) {
-    const fs::path dir = fs::temp_directory_path() / "gh_staged_dirclash";
+    const fs::path dir = gh::test::ScratchDir("io_staged");
     fs::remove_all(dir);
     fs::create_directories(dir / "b.png");
     WriteFileAtomic((dir / "a.png").string(), "old a");

@@ -15,6 +15,7 @@
 #include "io/error.h"
 #include "io/file.h"
 #include "io/ply.h"
+#include "scratch.h"
 
 namespace gh::io {
 namespace {
@@ -435,7 +436,7 @@ TEST(GaussianPly, WriterRejectsInconsistentClouds) {
 }
 
 TEST(GaussianPly, FileRoundTrip) {
-    const fs::path dir = fs::temp_directory_path() / "gh_gaussian_ply_test";
+    const fs::path dir = gh::test::ScratchDir("io_gaussian_ply");
     fs::create_directories(dir);
     const std::string path = (dir / "g.ply").string();
     const GaussianCloud c = MakeSyntheticSplats(50, 3, 4, true);

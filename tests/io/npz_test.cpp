@@ -13,6 +13,7 @@
 
 #include "io/error.h"
 #include "io/file.h"
+#include "scratch.h"
 
 namespace gh::io {
 namespace {
@@ -235,7 +236,7 @@ TEST(NpzRoundTrip, EmptyArchive) {
 }
 
 TEST(NpzRoundTrip, WriteAndReadFile) {
-    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "gh_npz_test";
+    const std::filesystem::path dir = gh::test::ScratchDir("io_npz");
     std::filesystem::create_directories(dir);
     const std::string path = (dir / "a.npz").string();
     WriteNpz(path, EveryDType());
@@ -533,7 +534,7 @@ TEST(NpzBad, TruncatedAtEveryCut) {
 // ReadNpz maps files instead of reading them: the same typed, one-line errors for files cut on disk, an empty
 // file and a folder as for bytes in memory.
 TEST(NpzBad, TruncatedFilesOnDiskNameThePath) {
-    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "gh_npz_cut_test";
+    const std::filesystem::path dir = gh::test::ScratchDir("io_npz");
     std::filesystem::create_directories(dir);
     const std::string path = (dir / "cut.npz").string();
     Npz small;

@@ -15,6 +15,7 @@
 
 #include "io/error.h"
 #include "io/file.h"
+#include "scratch.h"
 
 namespace gh::io {
 namespace {
@@ -216,7 +217,7 @@ TEST(PlyRoundTrip, NanPayloadsSurviveBinary) {
 }
 
 TEST(PlyRoundTrip, FileOnDisk) {
-    const fs::path dir = fs::temp_directory_path() / "gh_ply_test";
+    const fs::path dir = gh::test::ScratchDir("io_ply");
     fs::create_directories(dir);
     const std::string path = (dir / "every.ply").string();
     const PlyFile ply = MakeEveryTypeFile();

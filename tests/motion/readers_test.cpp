@@ -7,13 +7,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
 #include "body/body_model.h"
 #include "io/error.h"
 #include "io/npz.h"
+#include "scratch.h"
 
 namespace gh::motion {
 namespace {
@@ -52,7 +52,7 @@ TEST(Keyframes, PeaksAreTheExtremesOfTheCycleAndIntervalsAreRegular) {
 }
 
 TEST(Amass, SmplHToSmplInTheYUpWorld) {
-    const std::string path = ::testing::TempDir() + "/motion_amass_fixture.npz";
+    const std::string path = (gh::test::ScratchDir("motion_amass") / "fixture.npz").string();
     std::vector<double> poses(2 * 156, 0.0), trans = {1, 2, 3, 4, 5, 6};
     for (int k = 0; k < 156; ++k) poses[156 + k] = 0.001 * k;
     poses[0] = M_PI / 2;  // frame 0 upright in the Z-up world
@@ -86,7 +86,7 @@ TEST(Amass, SmplHToSmplInTheYUpWorld) {
         EXPECT_EQ(e.file(), path);
         EXPECT_EQ(e.field(), "key 'poses'");
     }
-    std::remove(path.c_str());
+    std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
 
 namespace fs = std::filesystem;
@@ -129,7 +129,7 @@ int FrameOf(const RealSample& s) { return static_cast<int>(std::lround((s.pose[3
 TEST(Amass, TheConvertedBodyLandsWhereTheAmassBodyIsThroughFk) {
     // A tilted, turned root and a shape whose pelvis is far from the origin: the posed joints of the Y-up
     // reading equal U × the posed joints of the Z-up original, every joint.
-    const std::string path = ::testing::TempDir() + "/motion_amass_fk.npz";
+    const std::string path = (gh::test::ScratchDir("motion_amass") / "fk.npz").string();
     std::vector<double> poses(156, 0.0);
     const double orient[3] = {1.2, 0.3, -0.4}, tr[3] = {0.5, -1.5, 0.95};
     for (int k = 0; k < 3; ++k) poses[k] = orient[k];
@@ -158,14 +158,14 @@ TEST(Amass, TheConvertedBodyLandsWhereTheAmassBodyIsThroughFk) {
     ASSERT_EQ(got.rows(), 24);
     EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-5) << "got\n" << got << "\nwant\n" << want;
     EXPECT_NEAR((s.pelvis - PelvisRestJoint(Model(), s.betas)).norm(), 0, 1e-12);
-    std::remove(path.c_str());
+    fs::remove_all(fs::path(path).parent_path());
 }
 
 // HumanML3D as distributed: index.csv (header, ./pose_data/…npy sources, new_name with .npy), texts/<id>.txt
 // "caption#tokens#start#end", train/val/test.txt with M-prefixed mirrors, clips cut at 20 fps after the
 // subset trim (MPI_HDM05: 3 s).
 struct HumanMl3dFixture {
-    fs::path root = fs::path(::testing::TempDir()) / "motion_hml3d_fixture";
+    fs::path root = gh::test::ScratchDir("motion_hml3d");
     fs::path amass = root / "amass", hml = root / "HumanML3D";
     HumanMl3dFixture() {
         fs::remove_all(root);
@@ -280,7 +280,7 @@ TEST(HumanMl3d, BadInputNamesTheFileAndLineOrIsSkipped) {
 // AMASS root, frame of the original sequence]), posescript_human_6293.json (id → caption),
 // posescript_auto_100k.json (id → list of captions), {train,val,test}_ids_100k.json (lists of integer ids).
 TEST(PoseScript, StaticPosesWithHumanAndAutomaticCaptions) {
-    const fs::path root = fs::path(::testing::TempDir()) / "motion_posescript_fixture";
+    const fs::path root = gh::test::ScratchDir("motion_posescript");
     fs::remove_all(root);
     WriteAmass(root / "amass/CMU/02/02_01_poses.npz", 50, 120);
     const fs::path ps = root / "posescript";

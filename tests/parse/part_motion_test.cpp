@@ -9,12 +9,14 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "io/error.h"
 #include "io/file.h"
+#include "scratch.h"
 #include "text/minilm.h"
 
 namespace gh::parse {
@@ -55,7 +57,7 @@ std::string Damaged(const std::string& from, const std::string& to) {
 }
 
 std::string WriteTemp(const std::string& name, const std::string& bytes) {
-    const std::string path = ::testing::TempDir() + name;
+    const std::string path = (gh::test::ScratchDir("parse_part_motion") / name).string();
     std::ofstream(path, std::ios::binary) << bytes;
     return path;
 }
@@ -90,6 +92,7 @@ TEST(PartMotionHead, LoadErrorsNameTheFileAndTensor) {
     }
     EXPECT_THROW(PartMotionHead::Load(::testing::TempDir() + "no_such_head.safetensors"), InputError);
     EXPECT_THROW(ResolvePartMotionPath(::testing::TempDir() + "no_such_head.safetensors"), InputError);
+    std::filesystem::remove_all(gh::test::ScratchDir("parse_part_motion"));
 }
 
 TEST(PartMotionHead, RejectsTokenStatesOfTheWrongWidth) {
