@@ -1,5 +1,6 @@
 #include "parse/partparse.h"
 
+#include <cctype>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -90,13 +91,26 @@ void PartparseOptions::Check() const {
     if (threshold >= 1) throw UsageError("--threshold must be below 1");
 }
 
+// A prompt of spaces and ASCII punctuation alone ("...", "#$%!") has nothing to parse.
+bool HasWord(const std::string& text) {
+    for (const char ch : text) {
+        const auto u = static_cast<unsigned char>(ch);
+        if (u >= 0x80 || std::isalnum(u)) return true;
+    }
+    return false;
+}
+
+std::string NoWords(const std::string& text) {
+    return Trim(text).empty() ? "empty prompt" : "empty prompt ('" + Trim(text) + "' has no words)";
+}
+
 std::vector<std::string> ReadPrompts(const PartparseOptions& o) {
     std::vector<std::string> prompts;
     const bool from_stream = !o.text_file.empty() || (o.words.size() == 1 && o.words[0] == "-");
     if (!from_stream) {
         std::string joined;
         for (const auto& w : o.words) joined += (joined.empty() ? "" : " ") + w;
-        if (Trim(joined).empty()) throw InputError("", "", "empty prompt");
+        if (!HasWord(joined)) throw InputError("", "", NoWords(joined));
         if (!ValidUtf8(joined)) throw InputError("", "", "prompt is not valid UTF-8");
         return {Trim(joined)};
     }
@@ -109,6 +123,7 @@ std::vector<std::string> ReadPrompts(const PartparseOptions& o) {
         if (!ValidUtf8(line))
             throw InputError(source, "line " + std::to_string(line_no), "is not valid UTF-8");
         if (line.empty() || line[0] == '#') continue;
+        if (!HasWord(line)) throw InputError(source, "line " + std::to_string(line_no), NoWords(line));
         prompts.push_back(line);
     }
     if (prompts.empty()) throw InputError(source == "-" ? "stdin" : source, "", "no prompt (empty input)");

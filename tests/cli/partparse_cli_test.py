@@ -314,7 +314,14 @@ class Bad(Base):
         self.assert_one_line_error(run(["   ", "-o", out]), 1, "empty prompt")
         self.assertFalse(os.path.exists(out))
         self.assert_one_line_error(run(["-", "-o", out], stdin=b"\n \n"), 1, "no prompt")
-        self.assert_one_line_error(run([",.;", "-o", out]), 1, "empty prompt")
+        self.assert_one_line_error(run([",.;", "-o", out]), 1, "empty prompt (',.;' has no words)")
+        # In a prompt file, the line is named and nothing is written.
+        prompts = os.path.join(self.d, "p.txt")
+        with open(prompts, "w") as f:
+            f.write("a person waves\n# a comment\n...\n")
+        self.assert_one_line_error(run(["--text-file", prompts, "-o", out]), 1, prompts + ": line 3",
+                                   "has no words")
+        self.assertFalse(os.path.exists(out))
 
     def test_invalid_utf8(self):
         r = run(["-", "-o", os.path.join(self.d, "o.npz")], stdin=b"a person waves\n\xff\xfe kicks\n")
