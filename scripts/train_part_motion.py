@@ -182,7 +182,10 @@ def cmd_train(a):
     print(f"train {len(train)} prompts, validate {len(val)} ({','.join(sorted(holdout)) or 'none'})",
           file=sys.stderr)
     # Weights per row: the labelled free-form prompts count more than the corpus's templated sentences.
-    w = np.array([a.corpus_weight if sources[i] == "corpus" else 1.0 for i in range(len(prompts))], np.float32)
+    # The no-motion prompts (junk, placeholders, appearance alone) count less again: they teach "nothing here
+    # moves" without teaching that every verb the head has not seen moves nothing.
+    w = np.array([a.corpus_weight if s == "corpus" else a.no_motion_weight if s == "train_no_motion" else 1.0
+                  for s in sources], np.float32)
     # The token states are first projected on their K leading principal axes (fitted on the training rows);
     # the projection is folded into w1 / b1 on export, so the file's head reads the 384-d states directly.
     sample = np.concatenate([seqs[i] for i in train])
@@ -297,6 +300,7 @@ def main():
     t.add_argument("--bits-dropout", type=float, default=0.3)
     t.add_argument("--bits-flip", type=float, default=0.05)
     t.add_argument("--corpus-weight", type=float, default=0.3)
+    t.add_argument("--no-motion-weight", type=float, default=0.3)
     t.add_argument("--threads", type=int, default=2)
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out")

@@ -614,12 +614,52 @@ ParsedPrompt Parse1::Run() {
             break;
         }
     }
+    // A word that may be a verb the lexicon lacks, after the subject's noun: third person, past or -ing,
+    // lower-case (not "Sherlock Holmes"), not after an article, a preposition, a number, a colour or a comma
+    // or a body part ("a running man", "in sports clothes", "two dancers", "with long braids and …", "arms
+    // crossed"), and not one of the lexicon's part, side, clothing or appearance words.
+    auto unknown_verb_form = [&](size_t i) {
+        if (i == 0 || i >= toks.size() || toks[i].orig.empty() || toks[i - 1].low.empty()) return false;
+        const std::string &w = toks[i].low, &prev = toks[i - 1].low;
+        auto ends = [&](const char* suf) {
+            const size_t n = std::strlen(suf);
+            return w.size() > n + 1 && w.compare(w.size() - n, n, suf) == 0;
+        };
+        static const std::set<std::string> not_after = {"in",     "with", "of",      "on",    "at",    "from",
+                                                        "by",     "for",  "and",     "two",   "three", "four",
+                                                        "five",   "six",  "seven",   "eight", "nine",  "ten",
+                                                        "twenty", "few",  "several", "many",  "some"};
+        return (ends("s") || ends("ed") || ends("ing")) && !ends("ss") && !ends("us") && !ends("is") &&
+               !std::isupper(static_cast<unsigned char>(toks[i].orig[0])) &&
+               !lex_.appearance_markers.count(w) && !lex_.part_words.count(w) && !lex_.sides.count(w) &&
+               !lex_.clothing.count(w) && !lex_.colors.count(w) && !lex_.determiners.count(w) &&
+               !not_after.count(prev) && !IsPunct(prev) && !lex_.appearance_markers.count(prev) &&
+               !lex_.colors.count(prev) && !lex_.determiners.count(prev) &&
+               !lex_.part_words.count(prev) &&  // "hands clasped behind back": the part starts the motion
+               !std::isdigit(static_cast<unsigned char>(prev[0]));
+    };
+    // What may follow such a verb: an article, a pronoun, a preposition or particle, a number, a clause
+    // joint or the end.
+    auto follows_verb = [&](size_t j) {
+        static const std::set<std::string> words = {
+            "a",         "an",        "the",   "this", "that",   "some",  "someone", "somebody",
+            "something", "him",       "her",   "them", "it",     "me",    "us",      "everyone",
+            "with",      "up",        "down",  "out",  "in",     "into",  "forward", "forwards",
+            "backward",  "backwards", "back",  "away", "around", "along", "for",     "like",
+            "and",       "then",      "while", "as",   "over",   "high",  "low",     "hard",
+            "one",       "two",       "three", "four", "five",   "both",  "all",     "again"};
+        if (j >= toks.size() || IsPunct(toks[j].low) || words.count(toks[j].low) ||
+            lex_.location_prepositions.count(toks[j].low) || lex_.possessives.count(toks[j].low))
+            return true;
+        return std::isdigit(static_cast<unsigned char>(toks[j].low[0])) != 0;
+    };
     // A verb the lexicon lacks still ends the subject when it takes the body as its object: a word in verb
     // form (third person, past, -ing; or first, an imperative) not after a determiner, followed by a
     // possessive or a particle and a possessive ("the man waits with his hands …", "a fan pumps her fist",
     // "wobbles on his right foot"). "a man with his dog" stays a subject (no verb form after "a").
-    for (size_t i = 0; i < v && i + 1 < toks.size(); ++i) {
+    for (size_t i = 0; i < v && i < toks.size(); ++i) {
         const std::string& w = toks[i].low;
+        const bool last = i + 1 == toks.size();  // only an unknown verb with no object can end the text
         auto poss = [&](size_t j) { return j < toks.size() && lex_.possessives.count(toks[j].low) > 0; };
         static const std::set<std::string> particles = {"with", "on", "onto", "off",  "up",  "out",
                                                         "at",   "to", "over", "down", "into"};
@@ -631,28 +671,33 @@ ParsedPrompt Parse1::Run() {
                 lex_.still_words.count(toks[k].low)))
             ++k;
         // "a student yawns and stretches …": an unknown verb joined to a known one.
-        const bool joined = (toks[i + 1].low == "and" || toks[i + 1].low == "then") && i + 2 < toks.size() &&
-                            MatchVerb(toks, i + 2, toks.size()).verb;
+        const bool joined = !last && (toks[i + 1].low == "and" || toks[i + 1].low == "then") &&
+                            i + 2 < toks.size() && MatchVerb(toks, i + 2, toks.size()).verb;
         // "cheers with arms raised": "with" and a bare body part.
-        const bool with_part = toks[k].low == "with" && k + 1 < toks.size() &&
+        const bool with_part = !last && toks[k].low == "with" && k + 1 < toks.size() &&
                                lex_.part_words.count(toks[k + 1].low) &&
                                !lex_.part_words.at(toks[k + 1].low).needs_determiner;
         // "plops down into a squat", "falls into a crouch": into a posture.
         auto into = [&](size_t j) {
             return j < toks.size() && (toks[j].low == "into" || toks[j].low == "onto");
         };
-        const bool into_pose = into(k) || ((toks[k].low == "down" || toks[k].low == "back") && into(k + 1));
+        const bool into_pose =
+            !last && (into(k) || ((toks[k].low == "down" || toks[k].low == "back") && into(k + 1)));
         // A first word before "with" and a bare part is a subject's noun ("guy with hands behind head …").
-        const bool takes_body = owned(k) || (particles.count(toks[k].low) && owned(k + 1)) || joined ||
-                                (with_part && i > 0) || into_pose;
+        const bool takes_body = owned(k) || (!last && particles.count(toks[k].low) && owned(k + 1)) ||
+                                joined || (with_part && i > 0) || into_pose;
         auto ends = [&](const char* suf) {
             const size_t n = std::strlen(suf);
             return w.size() > n + 1 && w.compare(w.size() - n, n, suf) == 0;
         };
         const bool verb_form = i == 0 || ends("s") || ends("ed") || ends("ing");
-        if (!takes_body || !verb_form || IsPunct(w) || lex_.part_words.count(w) ||
-            lex_.determiners.count(w) || lex_.possessives.count(w) || particles.count(w) ||
-            lex_.sides.count(w) || lex_.clothing.count(w) || lex_.colors.count(w) || ends("ss"))
+        // An unknown verb with any object or complement ("a clown juggles three balls", "a man talking on a
+        // phone", "the conductor gestures").
+        const bool takes_object = unknown_verb_form(i) && follows_verb(k);
+        if ((!takes_body || !verb_form) && !takes_object) continue;
+        if (IsPunct(w) || lex_.part_words.count(w) || lex_.determiners.count(w) ||
+            lex_.possessives.count(w) || particles.count(w) || lex_.sides.count(w) ||
+            lex_.clothing.count(w) || lex_.colors.count(w) || ends("ss"))
             continue;
         if (i > 0 && (lex_.determiners.count(toks[i - 1].low) || lex_.possessives.count(toks[i - 1].low)))
             continue;
@@ -715,9 +760,18 @@ ParsedPrompt Parse1::Run() {
         const size_t n = std::count(g.begin(), g.end(), ' ') + 1;
         if (n <= v && n > generic_len && Words(toks, 0, n) == g) generic_len = n;
     }
-    if (v == toks.size()) v = generic_len;  // no known verb: keep the words as motion, drop only "a person"
-    if (generic_len < v) {
-        std::string a = OrigSpan(toks, generic_len, v);
+    // No verb found yet ("a tennis player serves overhand"): the first word in verb form, a few words in.
+    for (size_t i = 1; v == toks.size() && i < std::min<size_t>(toks.size(), 8); ++i)
+        if (unknown_verb_form(i)) v = i;
+    if (v == toks.size()) v = generic_len;  // no verb at all: keep the words as motion, drop only "a person"
+    // "dressed as a zombie, she staggers": the look before a comma and a pronoun subject.
+    size_t look_end = v;
+    if (v >= generic_len + 3 && toks[v - 2].low == "," &&
+        std::find(lex_.generic_subjects.begin(), lex_.generic_subjects.end(), toks[v - 1].low) !=
+            lex_.generic_subjects.end())
+        look_end = v - 2;
+    if (generic_len < look_end) {
+        std::string a = OrigSpan(toks, generic_len, look_end);
         if (!a.empty()) appearance_.push_back(a);
     }
     (void)subject_low;
