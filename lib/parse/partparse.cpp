@@ -101,7 +101,8 @@ bool HasWord(const std::string& text) {
 }
 
 std::string NoWords(const std::string& text) {
-    return Trim(text).empty() ? "empty prompt" : "empty prompt ('" + Trim(text) + "' has no words)";
+    const std::string t = Trim(text);
+    return t.empty() ? "empty prompt" : "empty prompt ('" + t + "' has no words)";
 }
 
 std::vector<std::string> ReadPrompts(const PartparseOptions& o) {

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cstring>
 #include <map>
 #include <set>
+#include <string_view>
 
 #include "io/error.h"
 
@@ -16,6 +16,12 @@ struct Token {
     std::string low;            // ASCII-lowercased, what the rules match
     size_t begin = 0, end = 0;  // byte span in the prompt; synthetic tokens have begin == end
 };
+
+// `w` ends with `suffix` after a stem of at least `stem` letters ("is" has no -s ending after a stem of 2).
+bool EndsAfterStem(const std::string& w, std::string_view suffix, size_t stem) {
+    return w.size() >= suffix.size() + stem &&
+           w.compare(w.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
 
 bool IsPunct(const std::string& t) {
     return t == "," || t == ";" || t == "." || t == "!" || t == "?" || t == ":";
@@ -621,10 +627,7 @@ ParsedPrompt Parse1::Run() {
     auto unknown_verb_form = [&](size_t i) {
         if (i == 0 || i >= toks.size() || toks[i].orig.empty() || toks[i - 1].low.empty()) return false;
         const std::string &w = toks[i].low, &prev = toks[i - 1].low;
-        auto ends = [&](const char* suf) {
-            const size_t n = std::strlen(suf);
-            return w.size() > n + 1 && w.compare(w.size() - n, n, suf) == 0;
-        };
+        auto ends = [&](std::string_view suffix) { return EndsAfterStem(w, suffix, 2); };
         static const std::set<std::string> not_after = {"in",     "with", "of",      "on",    "at",    "from",
                                                         "by",     "for",  "and",     "two",   "three", "four",
                                                         "five",   "six",  "seven",   "eight", "nine",  "ten",
@@ -686,10 +689,7 @@ ParsedPrompt Parse1::Run() {
         // A first word before "with" and a bare part is a subject's noun ("guy with hands behind head …").
         const bool takes_body = owned(k) || (!last && particles.count(toks[k].low) && owned(k + 1)) ||
                                 joined || (with_part && i > 0) || into_pose;
-        auto ends = [&](const char* suf) {
-            const size_t n = std::strlen(suf);
-            return w.size() > n + 1 && w.compare(w.size() - n, n, suf) == 0;
-        };
+        auto ends = [&](std::string_view suffix) { return EndsAfterStem(w, suffix, 2); };
         const bool verb_form = i == 0 || ends("s") || ends("ed") || ends("ing");
         // An unknown verb with any object or complement ("a clown juggles three balls", "a man talking on a
         // phone", "the conductor gestures").
@@ -815,10 +815,7 @@ ParsedPrompt Parse1::Run() {
         // "… and ties his shoe": a word in verb form the lexicon lacks, with an object, is a clause of its
         // own.
         const std::string& w0 = motion[start].low;
-        auto ends = [&](const char* suf) {
-            const size_t n = std::strlen(suf);
-            return w0.size() > n + 2 && w0.compare(w0.size() - n, n, suf) == 0;
-        };
+        auto ends = [&](std::string_view suffix) { return EndsAfterStem(w0, suffix, 3); };
         const bool unknown_verb =
             (ends("s") || ends("ed") || ends("ing")) && !ends("ss") && start + 1 < e &&
             (IsDet(motion, start + 1) || lex_.possessives.count(motion[start + 1].low)) &&
